@@ -1,0 +1,340 @@
+#include "calib/sphere.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+namespace impasto::calib {
+namespace {
+
+using imaging::ImageF;
+
+double Bilinear(const ImageF& im, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x));
+  const int y0 = static_cast<int>(std::floor(y));
+  const double fx = x - x0;
+  const double fy = y - y0;
+  const double a = im.at(x0, y0), b = im.at(x0 + 1, y0);
+  const double c = im.at(x0, y0 + 1), d = im.at(x0 + 1, y0 + 1);
+  return (1 - fy) * ((1 - fx) * a + fx * b) + fy * ((1 - fx) * c + fx * d);
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  auto mid = v.begin() + static_cast<long>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// Median luminance over the ring inner_r ≤ ρ < outer_r around (cx, cy).
+double RingMedian(const ImageF& im, double cx, double cy, double inner_r, double outer_r) {
+  std::vector<double> v;
+  const int x0 = std::max(0, static_cast<int>(cx - outer_r));
+  const int x1 = std::min(im.width() - 1, static_cast<int>(cx + outer_r) + 1);
+  const int y0 = std::max(0, static_cast<int>(cy - outer_r));
+  const int y1 = std::min(im.height() - 1, static_cast<int>(cy + outer_r) + 1);
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const double r = std::hypot(x - cx, y - cy);
+      if (r >= inner_r && r < outer_r) v.push_back(im.at(x, y));
+    }
+  }
+  return Median(std::move(v));
+}
+
+// Circle through points: algebraic fit (Kåsa 1976) as the start, then Gauss–Newton on the
+// geometric distances ρ_i − r, which removes the algebraic fit's bias on noisy arcs.
+SphereOutline FitCircle(const std::vector<Eigen::Vector2d>& pts) {
+  Eigen::MatrixXd a(pts.size(), 3);
+  Eigen::VectorXd b(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) {
+    a.row(static_cast<long>(i)) << pts[i].x(), pts[i].y(), 1.0;
+    b(static_cast<long>(i)) = -pts[i].squaredNorm();
+  }
+  const Eigen::Vector3d s = a.colPivHouseholderQr().solve(b);
+  Eigen::Vector3d p(-0.5 * s(0), -0.5 * s(1), 0.0);
+  p(2) = std::sqrt(std::max(0.0, p(0) * p(0) + p(1) * p(1) - s(2)));
+  for (int it = 0; it < 10; ++it) {
+    Eigen::MatrixXd j(pts.size(), 3);
+    Eigen::VectorXd r(pts.size());
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const Eigen::Vector2d d = pts[i] - p.head<2>();
+      const double rho = std::max(d.norm(), 1e-12);
+      r(static_cast<long>(i)) = rho - p(2);
+      j.row(static_cast<long>(i)) << -d.x() / rho, -d.y() / rho, -1.0;
+    }
+    const Eigen::Vector3d step = j.colPivHouseholderQr().solve(-r);
+    p += step;
+    if (step.norm() < 1e-9) break;
+  }
+  SphereOutline o;
+  o.centre_px = p.head<2>();
+  o.semi_major_px = o.semi_minor_px = p(2);
+  return o;
+}
+
+SphereOutline FitEllipse(const std::vector<Eigen::Vector2d>& pts) {
+  std::vector<cv::Point2f> cv_pts;
+  for (const auto& q : pts) cv_pts.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()));
+  // Fitzgibbon's direct least-squares ellipse (OpenCV fitEllipseDirect): always an ellipse.
+  const cv::RotatedRect rr = cv::fitEllipseDirect(cv_pts);
+  SphereOutline o;
+  o.centre_px = {rr.center.x, rr.center.y};
+  const double w = 0.5 * rr.size.width, h = 0.5 * rr.size.height;
+  const double ang = rr.angle * M_PI / 180.0;
+  if (w >= h) {
+    o.semi_major_px = w, o.semi_minor_px = h, o.major_angle_rad = ang;
+  } else {
+    o.semi_major_px = h, o.semi_minor_px = w, o.major_angle_rad = ang + 0.5 * M_PI;
+  }
+  return o;
+}
+
+// Signed radial distance of a point to the outline (exact for a circle).
+double OutlineResidual(const SphereOutline& o, const Eigen::Vector2d& p) {
+  const Eigen::Vector2d d = p - o.centre_px;
+  const double c = std::cos(o.major_angle_rad), s = std::sin(o.major_angle_rad);
+  const double u = c * d.x() + s * d.y(), v = -s * d.x() + c * d.y();
+  const double rho = d.norm();
+  if (rho < 1e-12) return -o.radius_px();
+  const double cu = u / rho, sv = v / rho;
+  const double edge = 1.0 / std::sqrt(cu * cu / (o.semi_major_px * o.semi_major_px) +
+                                      sv * sv / (o.semi_minor_px * o.semi_minor_px));
+  return rho - edge;
+}
+
+// Sub-pixel edge points: along rays from outside inward, where the luminance first falls
+// through the midpoint between the background and the disc (for an edge blurred by the
+// pixel's box filter the half-level crossing is the edge).  Rays where the highlight touches
+// the rim find no clean crossing or an outlying one, and are dropped by the caller.
+std::vector<Eigen::Vector2d> EdgePoints(const ImageF& im, const Eigen::Vector2d& c, double r) {
+  const double inside = RingMedian(im, c.x(), c.y(), 0.0, 0.7 * r);
+  const double outside = RingMedian(im, c.x(), c.y(), 1.2 * r + 2.0, 1.4 * r + 4.0);
+  std::vector<Eigen::Vector2d> pts;
+  if (!(outside - inside > 0.02)) return pts;
+  const double mid = 0.5 * (inside + outside);
+  const int n = std::max(90, static_cast<int>(std::ceil(2.0 * M_PI * r)));
+  const double step = 0.1;
+  for (int k = 0; k < n; ++k) {
+    const double t = 2.0 * M_PI * k / n;
+    const Eigen::Vector2d dir(std::cos(t), std::sin(t));
+    double prev_rho = r + 3.0;
+    Eigen::Vector2d q = c + prev_rho * dir;
+    if (q.x() < 0 || q.y() < 0 || q.x() >= im.width() - 1 || q.y() >= im.height() - 1) continue;
+    double prev = Bilinear(im, q.x(), q.y());
+    if (prev < mid) continue;
+    for (double rho = prev_rho - step; rho > r - 3.0; rho -= step) {
+      q = c + rho * dir;
+      const double v = Bilinear(im, q.x(), q.y());
+      if (v < mid) {
+        const double f = (prev - mid) / (prev - v);
+        pts.push_back(c + (prev_rho - f * step) * dir);
+        break;
+      }
+      prev = v;
+      prev_rho = rho;
+    }
+  }
+  return pts;
+}
+
+// Fit, drop points further than 3 robust sigmas (1.4826 MAD, at least 0.2 px), fit again.
+SphereOutline RobustFit(std::vector<Eigen::Vector2d> pts, bool ellipse) {
+  SphereOutline o = ellipse ? FitEllipse(pts) : FitCircle(pts);
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<double> abs_res;
+    for (const auto& p : pts) abs_res.push_back(std::abs(OutlineResidual(o, p)));
+    const double sigma = std::max(0.2, 1.4826 * Median(abs_res));
+    std::vector<Eigen::Vector2d> kept;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      if (abs_res[i] <= 3.0 * sigma) kept.push_back(pts[i]);
+    }
+    if (kept.size() < 12 || kept.size() == pts.size()) break;
+    pts = std::move(kept);
+    o = ellipse ? FitEllipse(pts) : FitCircle(pts);
+  }
+  double sq = 0.0;
+  for (const auto& p : pts) sq += std::pow(OutlineResidual(o, p), 2);
+  o.fit_rms_px = std::sqrt(sq / static_cast<double>(pts.size()));
+  o.edge_points = static_cast<int>(pts.size());
+  return o;
+}
+
+}  // namespace
+
+imaging::ImageF Luminance(const imaging::ImageU16& frame, double white_level) {
+  ImageF out(frame.width(), frame.height(), 1);
+  const int ch = frame.channels();
+  const double scale = 1.0 / (white_level * ch);
+  for (int y = 0; y < frame.height(); ++y) {
+    const uint16_t* row = frame.row(y);
+    for (int x = 0; x < frame.width(); ++x) {
+      double s = 0.0;
+      for (int c = 0; c < ch; ++c) s += row[x * ch + c];
+      out.at(x, y) = static_cast<float>(s * scale);
+    }
+  }
+  return out;
+}
+
+Result<std::vector<SphereOutline>> DetectSpheres(const ImageF& im, bool fit_ellipse,
+                                                 const SphereDetectOptions& options,
+                                                 const std::string& frame) {
+  if (im.channels() != 1 || im.empty()) {
+    return MakeError(ErrorCode::kInvalidArgument, "expected a one-channel luminance image", frame);
+  }
+  const double max_r = options.max_radius_px > 0.0
+                           ? options.max_radius_px
+                           : 0.25 * std::min(im.width(), im.height());
+  cv::Mat lum(im.height(), im.width(), CV_32F, const_cast<float*>(im.data()));
+  double lo = 0.0, hi = 0.0;
+  cv::minMaxLoc(lum, &lo, &hi);
+  if (!(hi > lo)) {
+    return MakeError(ErrorCode::kNotFound, "no mirror sphere found: the frame is uniform", frame);
+  }
+  cv::Mat u8;
+  lum.convertTo(u8, CV_8U, 255.0 / (hi - lo), -255.0 * lo / (hi - lo));
+  cv::Mat dark;
+  // Otsu's threshold splits the dark discs from the lit background; opening removes specks.
+  cv::threshold(u8, dark, 0, 255, cv::THRESH_BINARY_INV | cv::THRESH_OTSU);
+  cv::morphologyEx(dark, dark, cv::MORPH_OPEN, cv::getStructuringElement(cv::MORPH_ELLIPSE, {3, 3}));
+  std::vector<std::vector<cv::Point>> contours;
+  cv::findContours(dark, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_NONE);
+
+  std::vector<SphereOutline> found;
+  for (const auto& contour : contours) {
+    const cv::Rect box = cv::boundingRect(contour);
+    if (box.x <= 1 || box.y <= 1 || box.x + box.width >= im.width() - 1 ||
+        box.y + box.height >= im.height() - 1) {
+      continue;  // touches the border: cannot be a whole sphere
+    }
+    cv::Point2f cc;
+    float cr = 0.0f;
+    cv::minEnclosingCircle(contour, cc, cr);
+    if (cr < options.min_radius_px || cr > max_r) continue;
+    std::vector<cv::Point> hull;
+    cv::convexHull(contour, hull);
+    if (cv::contourArea(hull) / (M_PI * cr * cr) < options.min_circularity) continue;
+    // Two rounds: the second samples the edge around the refined circle.
+    SphereOutline o;
+    o.centre_px = {cc.x, cc.y};
+    o.semi_major_px = o.semi_minor_px = cr;
+    bool ok = true;
+    for (int round = 0; round < 2 && ok; ++round) {
+      auto pts = EdgePoints(im, o.centre_px, o.radius_px());
+      if (pts.size() < 24) {
+        ok = false;
+        break;
+      }
+      o = RobustFit(std::move(pts), fit_ellipse);
+      ok = std::isfinite(o.radius_px()) && o.radius_px() > 0.0;
+    }
+    if (ok && o.fit_rms_px < 0.1 * o.radius_px()) found.push_back(o);
+  }
+  if (found.empty()) {
+    return MakeError(ErrorCode::kNotFound,
+                     "no mirror sphere found (looked for a round dark disc of radius " +
+                         std::to_string(static_cast<int>(options.min_radius_px)) + "-" +
+                         std::to_string(static_cast<int>(max_r)) +
+                         " px on a lit background)",
+                     frame);
+  }
+  std::sort(found.begin(), found.end(), [](const SphereOutline& a, const SphereOutline& b) {
+    const double band = 0.5 * std::min(a.radius_px(), b.radius_px());
+    if (std::abs(a.centre_px.y() - b.centre_px.y()) > band) return a.centre_px.y() < b.centre_px.y();
+    return a.centre_px.x() < b.centre_px.x();
+  });
+  return found;
+}
+
+Result<Highlight> FindHighlight(const ImageF& im, const SphereOutline& sphere,
+                                const SphereDetectOptions& options, const std::string& frame,
+                                int sphere_index) {
+  const std::string where = frame + " (sphere " + std::to_string(sphere_index + 1) + ")";
+  const double r = 0.95 * sphere.radius_px();
+  const Eigen::Vector2d c = sphere.centre_px;
+  const double disc = RingMedian(im, c.x(), c.y(), 0.0, r);
+  const double outside = RingMedian(im, c.x(), c.y(), 1.2 * sphere.radius_px() + 2.0,
+                                    1.4 * sphere.radius_px() + 4.0);
+  const int x0 = std::max(0, static_cast<int>(c.x() - r)), x1 = std::min(im.width() - 1, static_cast<int>(c.x() + r) + 1);
+  const int y0 = std::max(0, static_cast<int>(c.y() - r)), y1 = std::min(im.height() - 1, static_cast<int>(c.y() + r) + 1);
+  double peak = -1.0;
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      if (std::hypot(x - c.x(), y - c.y()) < r) peak = std::max(peak, static_cast<double>(im.at(x, y)));
+    }
+  }
+  const double excess = peak - disc;
+  if (!(excess > options.min_highlight_contrast * std::max(outside - disc, 0.02))) {
+    return MakeError(ErrorCode::kNotFound,
+                     "no highlight on the sphere: is the lamp on, and is the sphere a mirror?",
+                     where);
+  }
+  // Blobs above half the peak excess, merged when within a pixel of each other.
+  const double half = disc + 0.5 * excess;
+  cv::Mat mask = cv::Mat::zeros(y1 - y0 + 1, x1 - x0 + 1, CV_8U);
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      if (std::hypot(x - c.x(), y - c.y()) < r && im.at(x, y) > half) mask.at<uint8_t>(y - y0, x - x0) = 255;
+    }
+  }
+  cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8) - 1;
+  if (n > 1) {
+    std::vector<std::pair<double, Eigen::Vector2d>> blobs;  // (peak excess, position)
+    for (int k = 1; k <= n; ++k) {
+      double best = -1.0;
+      Eigen::Vector2d at(0.0, 0.0);
+      for (int y = y0; y <= y1; ++y) {
+        for (int x = x0; x <= x1; ++x) {
+          if (labels.at<int>(y - y0, x - x0) == k && im.at(x, y) - disc > best) {
+            best = im.at(x, y) - disc;
+            at = {x, y};
+          }
+        }
+      }
+      blobs.emplace_back(best, at);
+    }
+    std::sort(blobs.begin(), blobs.end(), [](auto& a, auto& b) { return a.first > b.first; });
+    if (blobs[1].first >= options.second_highlight_fraction * blobs[0].first) {
+      char msg[200];
+      std::snprintf(msg, sizeof msg,
+                    "two highlights on the sphere, at (%.0f, %.0f) and (%.0f, %.0f) px: a second "
+                    "lamp or a reflection is lit",
+                    blobs[0].second.x(), blobs[0].second.y(), blobs[1].second.x(),
+                    blobs[1].second.y());
+      return MakeError(ErrorCode::kInvalidArgument, msg, where);
+    }
+  }
+  // Weighted centroid of the main blob: weights are the luminance above 10 % of the excess,
+  // inside the blob's box grown by 3 px (so the blob's skirt counts, other blobs do not).
+  int main_label = 1;
+  for (int k = 2; k <= n; ++k) {
+    if (stats.at<int>(k, cv::CC_STAT_AREA) > stats.at<int>(main_label, cv::CC_STAT_AREA)) main_label = k;
+  }
+  const int bx0 = std::max(x0, x0 + stats.at<int>(main_label, cv::CC_STAT_LEFT) - 3);
+  const int by0 = std::max(y0, y0 + stats.at<int>(main_label, cv::CC_STAT_TOP) - 3);
+  const int bx1 = std::min(x1, bx0 + stats.at<int>(main_label, cv::CC_STAT_WIDTH) + 6);
+  const int by1 = std::min(y1, by0 + stats.at<int>(main_label, cv::CC_STAT_HEIGHT) + 6);
+  const double floor = disc + 0.1 * excess;
+  double sw = 0.0, sx = 0.0, sy = 0.0;
+  Highlight h;
+  for (int y = by0; y <= by1; ++y) {
+    for (int x = bx0; x <= bx1; ++x) {
+      if (std::hypot(x - c.x(), y - c.y()) >= r) continue;
+      const double w = im.at(x, y) - floor;
+      if (w <= 0.0) continue;
+      sw += w, sx += w * x, sy += w * y;
+      if (im.at(x, y) > half) ++h.pixels;
+    }
+  }
+  h.centre_px = {sx / sw, sy / sw};
+  h.peak = peak;
+  return h;
+}
+
+}  // namespace impasto::calib

@@ -1,0 +1,79 @@
+// Test-only renderer of calibration captures with known truth: mirror spheres on a lit
+// background under one point lamp (or a distant one).  Independent of the code under test
+// except for the camera model's ray formula, which geometry_test checks against projection.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "calib/geometry.h"
+#include "imaging/image.h"
+
+namespace impasto::calib::testing {
+
+struct RenderSphere {
+  Eigen::Vector3d centre_mm;
+  double radius_mm;
+};
+
+struct RenderLamp {
+  Eigen::Vector3d position_mm;  // or a direction when distant
+  bool distant = false;
+  double sigma_deg = 1.5;       // angular radius of the lamp's image (Gaussian sigma)
+  double peak = 1.5;            // highlight excess; the sensor clips at 1
+};
+
+// Luminance frame, 1 = white level.  Each pixel is the mean of ss×ss sub-samples (a box
+// filter, as a sensor pixel integrates), then clipped at 1.
+inline imaging::ImageF RenderSphereFrame(const CameraModel& cam,
+                                         const std::vector<RenderSphere>& spheres,
+                                         const std::vector<RenderLamp>& lamps,
+                                         double background = 0.6, double environment = 0.04,
+                                         int ss = 4) {
+  imaging::ImageF im(cam.width_px, cam.height_px, 1, static_cast<float>(background));
+  for (const RenderSphere& s : spheres) {
+    const Eigen::Vector2d c = Project(cam, s.centre_mm);
+    const double depth = cam.orthographic() ? 1.0 : cam.camera_distance_mm - s.centre_mm.z();
+    const double r_px = cam.orthographic() ? s.radius_mm / cam.pixel_pitch_mm
+                                           : s.radius_mm * cam.focal_px() / depth;
+    const int x0 = std::max(0, static_cast<int>(c.x() - 1.2 * r_px - 3));
+    const int x1 = std::min(cam.width_px - 1, static_cast<int>(c.x() + 1.2 * r_px + 3));
+    const int y0 = std::max(0, static_cast<int>(c.y() - 1.2 * r_px - 3));
+    const int y1 = std::min(cam.height_px - 1, static_cast<int>(c.y() + 1.2 * r_px + 3));
+    for (int y = y0; y <= y1; ++y) {
+      for (int x = x0; x <= x1; ++x) {
+        double sum = 0.0;
+        for (int j = 0; j < ss; ++j) {
+          for (int i = 0; i < ss; ++i) {
+            const Eigen::Vector2d px(x - 0.5 + (i + 0.5) / ss, y - 0.5 + (j + 0.5) / ss);
+            const Ray ray = PixelRay(cam, px);
+            auto hit = IntersectSphere(ray, s.centre_mm, s.radius_mm);
+            if (!hit) {
+              sum += background;
+              continue;
+            }
+            const Eigen::Vector3d n = (*hit - s.centre_mm) / s.radius_mm;
+            const Eigen::Vector3d v = -ray.direction;
+            const Eigen::Vector3d refl = 2.0 * n.dot(v) * n - v;
+            double value = environment;
+            for (const RenderLamp& l : lamps) {
+              const Eigen::Vector3d to =
+                  l.distant ? l.position_mm.normalized() : (l.position_mm - *hit).normalized();
+              const double ang_deg =
+                  std::atan2(refl.cross(to).norm(), refl.dot(to)) * 180.0 / M_PI;
+              value += l.peak * std::exp(-0.5 * std::pow(ang_deg / l.sigma_deg, 2));
+            }
+            sum += value;
+          }
+        }
+        im.at(x, y) = static_cast<float>(std::min(1.0, sum / (ss * ss)));
+      }
+    }
+  }
+  return im;
+}
+
+}  // namespace impasto::calib::testing

@@ -1,0 +1,178 @@
+// Estimate(): the whole estimator, METHOD.md §3-§5 in order — flat-field (3, 6), selection
+// (§3.2), normals (4), reflectance (6-9), the specular lobe (14-18) — then the archive and a
+// report of what was modelled and why.
+#include "estimator/estimator.h"
+
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "estimator/basis.h"
+#include "estimator/estimator_report.h"
+#include "estimator/photometric.h"
+#include "estimator/reflectance.h"
+#include "estimator/refine.h"
+#include "estimator/specular.h"
+#include "spectral/library.h"
+
+namespace impasto::estimator {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+Status ValidateOptions(const EstimatorOptions& o) {
+  if (!(o.w1 > 0.0 && std::isfinite(o.w1))) return MakeError(ErrorCode::kInvalidArgument, "must be > 0", "options.w1");
+  if (!(o.w2 >= 0.0 && o.w2 < o.w1)) return MakeError(ErrorCode::kInvalidArgument, "must be in [0, w1)", "options.w2");
+  if (o.min_kept < 3) return MakeError(ErrorCode::kInvalidArgument, "must be ≥ 3 (a normal has 3 unknowns)", "options.min_kept");
+  if (!(o.max_sqrt_cond > 1.0)) return MakeError(ErrorCode::kInvalidArgument, "must be > 1", "options.max_sqrt_cond");
+  if (!(o.outlier_fraction > 0.0)) return MakeError(ErrorCode::kInvalidArgument, "must be > 0", "options.outlier_fraction");
+  if (!(o.saturation_fraction > 0.0 && o.saturation_fraction <= 1.0))
+    return MakeError(ErrorCode::kInvalidArgument, "must be in (0, 1]", "options.saturation_fraction");
+  if (o.specular_max_pixels < 1024) return MakeError(ErrorCode::kInvalidArgument, "must be ≥ 1024", "options.specular_max_pixels");
+  return OkStatus();
+}
+
+Eigen::Vector3d BoundedSolve(const void* model, const Eigen::Vector3d& rho) {
+  return static_cast<const ReflectanceModel*>(model)->Solve(rho);
+}
+
+}  // namespace
+
+Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOptions& options) {
+  const auto t_start = Clock::now();
+  IMPASTO_RETURN_IF_ERROR(ValidateOptions(options));
+  IMPASTO_ASSIGN_OR_RETURN(FlatFieldSetup setup, FlatFieldSetup::Create(stack, options));
+  ReportBuilder report;
+  report.SetSetup(setup, stack);
+
+  // The spectral side: camera R_i, lamp E and the basis S_k give H (eq. 7).
+  const auto t_model = Clock::now();
+  spectral::CameraSensitivities camera;
+  std::string camera_note;
+  if (!options.camera.empty()) {
+    IMPASTO_ASSIGN_OR_RETURN(camera, spectral::LoadCamera(options.camera));
+    camera_note = "from the options";
+  } else if (stack.camera) {
+    camera = *stack.camera;
+    camera_note = "from the stack";
+  } else {
+    IMPASTO_ASSIGN_OR_RETURN(camera, spectral::LoadCamera(spectral::kDefaultCamera));
+    camera_note = "assumed (the stack names none)";
+  }
+  spectral::Spectrum illuminant;
+  std::string illuminant_name = stack.illuminant_name;
+  if (stack.illuminant) {
+    illuminant = *stack.illuminant;
+    if (illuminant_name.empty()) illuminant_name = "stack SPD";
+  } else {
+    IMPASTO_ASSIGN_OR_RETURN(illuminant, spectral::LoadIlluminant("A"));
+    illuminant_name = "A (assumed: the stack has no lamp SPD)";
+  }
+  Basis basis;
+  if (options.basis_set.empty()) {
+    IMPASTO_ASSIGN_OR_RETURN(basis, DefaultBasis());
+  } else {
+    IMPASTO_ASSIGN_OR_RETURN(spectral::SpectralTable set, spectral::LoadReflectanceSet(options.basis_set));
+    IMPASTO_ASSIGN_OR_RETURN(basis, BuildPcaBasis({&set}, 3));
+  }
+  IMPASTO_ASSIGN_OR_RETURN(ReflectanceModel model, ReflectanceModel::Create(camera, illuminant, basis));
+  ReflectanceStep refl;
+  refl.solve = model.SolveMatrix().cast<float>();
+  refl.h = model.H().cast<float>();
+  // Coarse bound check every 25 nm (13 of the 61 samples); the bounded solve checks all 61.
+  for (int i = 0; i < spectral::kNumSamples; i += 5) {
+    refl.check_rows.emplace_back(static_cast<float>(basis.functions[0][i]),
+                                 static_cast<float>(basis.functions[1][i]),
+                                 static_cast<float>(basis.functions[2][i]));
+  }
+  refl.model = &model;
+  refl.bounded = &BoundedSolve;
+  report.AddTiming("model_ms", MsSince(t_model));
+
+  // Outputs: the archive planes and the quality planes, nothing else at full size.
+  const int w = setup.width;
+  const int h = setup.height;
+  EstimateResult result;
+  auto& ar = result.archive;
+  ar.normal_x = imaging::ImageF(w, h, 1);
+  ar.normal_y = imaging::ImageF(w, h, 1);
+  for (auto& c : ar.coefficients) c = imaging::ImageF(w, h, 1);
+  ar.confidence = imaging::ImageF(w, h, 1);
+  result.quality.kept_count = imaging::Image<uint8_t>(w, h, 1);
+  result.quality.sqrt_cond = imaging::ImageF(w, h, 1);
+  result.quality.flags = imaging::Image<uint8_t>(w, h, 1);
+
+  // The lobe is global (γ, β constant over the painting, §5.2): a grid of at most
+  // specular_max_pixels samples it, so a 24 MP stack needs no full-size normal image.
+  const double pixels = static_cast<double>(w) * h;
+  const int stride = std::max(1, static_cast<int>(std::ceil(std::sqrt(pixels / options.specular_max_pixels))));
+  imaging::ImageF spec_normals((w + stride - 1) / stride, (h + stride - 1) / stride, 3);
+  std::vector<SpecularCandidate> candidates;
+  PassOutputs out;
+  out.archive = &ar;
+  out.quality = &result.quality;
+  if (options.fit_specular) {
+    out.specular_normals = &spec_normals;
+    out.specular_stride = stride;
+    out.candidates = &candidates;
+  }
+  const SelectionParams params = ResolveSelection(options);
+  const auto t_pass = Clock::now();
+  IMPASTO_ASSIGN_OR_RETURN(PassCounts counts, RunPhotometricPass(setup, params, refl, options.threads, out));
+  report.AddTiming("photometric_pass_ms", MsSince(t_pass));
+  report.SetCounts(counts, params);
+
+  // The varnish lobe, eqs (14)-(18).
+  archive::SpecularLobe lobe;
+  lobe.refractive_index = 1.45;
+  if (options.fit_specular) {
+    const auto t_spec = Clock::now();
+    SpecularFitInput in;
+    in.normals = &spec_normals;
+    for (const auto& d : setup.centre_directions) in.light_directions.push_back(d.cast<double>());
+    in.candidates = std::move(candidates);
+    in.refractive_index = lobe.refractive_index;
+    IMPASTO_ASSIGN_OR_RETURN(SpecularFitResult fit, FitSpecularLobe(in));
+    lobe = fit.lobe;
+    report.SetSpecular(fit, static_cast<int64_t>(in.candidates.size()), stride);
+    report.AddTiming("specular_fit_ms", MsSince(t_spec));
+  } else {
+    lobe.present = false;
+    lobe.reason = "not fitted: disabled by the caller (--no-specular)";
+    report.SetSpecularSkipped(lobe.reason);
+  }
+
+  if (options.refine_normals_with_specular && lobe.present) {
+    const auto t_ref = Clock::now();
+    IMPASTO_ASSIGN_OR_RETURN(RefineCounts rc, RefineWithSpecular(setup, params, refl, lobe, options.threads, ar, result.quality));
+    report.SetRefinement(rc);
+    report.AddTiming("specular_refine_ms", MsSince(t_ref));
+  } else if (options.refine_normals_with_specular) {
+    report.SetRefinementSkipped("no specular lobe to explain highlights with");
+  }
+
+  ar.specular = lobe;
+  ar.basis = basis.functions;
+  ar.basis_source = basis.source;
+  ar.camera = camera.name + " (" + camera_note + ")";
+  ar.capture_illuminant = illuminant_name;
+  ar.capture_illuminant_spd = illuminant;
+  ar.canvas_width_mm = stack.canvas_width_mm > 0.0 ? stack.canvas_width_mm : setup.pixel_pitch_mm * w;
+  ar.canvas_height_mm = stack.canvas_height_mm > 0.0 ? stack.canvas_height_mm : setup.pixel_pitch_mm * h;
+  report.SetModel(model, camera.name, camera_note, illuminant_name, basis.source);
+  report.SetOptions(options);
+  report.AddTiming("total_ms", MsSince(t_start));
+  result.report_json = report.Json();
+  ar.estimator_json = result.report_json;
+  return result;
+}
+
+}  // namespace impasto::estimator

@@ -1,0 +1,62 @@
+// The estimator: from a capture stack to an archive (normals, reflectance coefficients,
+// varnish lobe, confidence), in-process, for the CLI and the daemon alike.
+// The method is METHOD.md (Tominaga & Tanaka); each stage cites its equation in its file.
+#pragma once
+
+#include <string>
+
+#include "archive/archive.h"
+#include "common/result.h"
+#include "imaging/image.h"
+#include "imaging/stack.h"
+
+namespace impasto::estimator {
+
+// How highlight/shadow samples are rejected before photometric stereo (§3.2 and beyond).
+enum class Selection {
+  kNone,       // plain least squares over every light (the baseline)
+  kPaperRule,  // ρ̄_j > w1·ρ̄ highlight, ρ̄_j < w2·ρ̄ shadow (the paper, §3.2)
+  kRobust,     // the project's default: see selection docs (residual-based, min count,
+               // condition bound with re-admission); measured against kPaperRule
+};
+
+struct EstimatorOptions {
+  Selection selection = Selection::kRobust;
+  double w1 = 1.2;  // paper §3.2
+  double w2 = 0.1;  // paper §3.2
+  bool use_luminance = false;  // false: G channel as in the paper; true: mean of R, G, B
+  bool fit_specular = true;    // eqs (14)–(18); declines with a reason when data is too thin
+  bool refine_normals_with_specular = false;  // improvement: explain highlights, not drop them
+  std::string basis_set;       // reflectance set for the PCA basis ("" = the default)
+  std::string camera;          // override the stack's camera ("" = stack's, else default)
+  int threads = 0;             // 0 = all cores
+
+  // Added with the implementation (docs/estimator.md measures each against the paper's rule).
+  bool residual_rejection = true;  // kRobust: drop the worst leave-one-out Lambertian outlier
+  bool enforce_min_kept = true;    // min kept count + √cond bound, re-admitting least outlying
+  bool robust_use_w1 = false;      // kRobust: also apply the paper's w1 highlight rule first
+  int min_kept = 4;                // lights kept at least (when that many are usable)
+  double max_sqrt_cond = 6.0;      // √cond(LᵀL) bound of the kept lights
+  int max_rejections = 3;          // residual rejections per pixel at most
+  double outlier_fraction = 0.1;   // reject when |LOO residual| > this × albedo
+  double saturation_fraction = 0.98;  // raw ≥ this × white_level is clipped
+  double noise_floor_codes = -1.0;    // (I − dark) below this is shadow; < 0: 3 σ_read of dark
+  int specular_max_pixels = 4'000'000;  // the lobe fit samples a grid of at most this many
+};
+
+// Per-pixel quality planes beside the archive (issue 3 §3).
+struct Quality {
+  imaging::Image<uint8_t> kept_count;  // lights kept after selection
+  imaging::ImageF sqrt_cond;           // √cond(LᵀL) of the kept lights
+  imaging::Image<uint8_t> flags;       // bit 0 saturated sample seen, bit 1 shadow, bit 2 invalid
+};
+
+struct EstimateResult {
+  archive::Archive archive;
+  Quality quality;
+  std::string report_json;  // what was modelled and why, stage timings, counts
+};
+
+Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOptions& options);
+
+}  // namespace impasto::estimator

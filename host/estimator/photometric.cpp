@@ -1,0 +1,253 @@
+// The per-pixel photometric pass (see photometric.h).  Equation numbers are METHOD.md's.
+#include "estimator/photometric.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <tbb/combinable.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "estimator/selection.h"
+
+namespace impasto::estimator {
+
+namespace {
+
+constexpr int kBandRows = 32;   // rows per parallel task
+constexpr int kTileCols = 32;   // near lights: one direction set per 32 × 32 tile
+
+}  // namespace
+
+void FillTile(const FlatFieldSetup& s, double cx, double cy, TileConstants& t) {
+  s.DirectionsAt(cx, cy, t.directions);
+  const Eigen::Vector3d p((cx - 0.5 * s.width) * s.pixel_pitch_mm,
+                          (0.5 * s.height - cy) * s.pixel_pitch_mm, 0.0);
+  for (int j = 0; j < s.lights; ++j) {
+    const auto ju = static_cast<size_t>(j);
+    if (!s.whites.empty()) {
+      // Eq. (3): the board's output at normal incidence is (W − D)/cos θ_W; it already carries
+      // the lamp's 1/r² at this pixel, so I′ = (I − D) · ρ_W · cos θ_W / (W − D).
+      const float k = s.white_reflectance * t.directions[ju].z();
+      t.k[j][0] = t.k[j][1] = t.k[j][2] = k;
+    } else {
+      // No board: divide by the lamp's intensity; a near lamp's 1/r² is undone relative to
+      // the canvas centre so that I′ stays proportional to α n·l.
+      double falloff = 1.0;
+      if (s.near_lights) falloff = (s.positions_mm[ju] - p).squaredNorm() / s.positions_mm[ju].squaredNorm();
+      for (int c = 0; c < 3; ++c) t.k[j][c] = static_cast<float>(s.inv_intensity[ju][static_cast<size_t>(c)] * falloff);
+    }
+  }
+}
+
+// Eqs (3), (6): dark subtraction and flat-field of every sample of pixel (x, y).
+void LoadSamples(const FlatFieldSetup& s, const SelectionParams& p, const TileConstants& t, int x,
+                 int y, PixelSamples& ps) {
+  const size_t pix = static_cast<size_t>(y) * static_cast<size_t>(s.width) + static_cast<size_t>(x);
+  const size_t idx = pix * static_cast<size_t>(s.channels);
+  float d[3] = {s.black_level, s.black_level, s.black_level};
+  if (s.dark) {
+    const uint16_t* dp = s.dark + pix * static_cast<size_t>(s.dark_channels);
+    for (int c = 0; c < 3; ++c) d[c] = dp[s.dark_channels == 3 ? c : 0];
+  }
+  const bool white = !s.whites.empty();
+  const int g_channel = s.channels == 3 ? 1 : 0;
+  for (int j = 0; j < s.lights; ++j) {
+    const uint16_t* fp = s.frames[static_cast<size_t>(j)] + idx;
+    const uint16_t* wp = white ? s.whites[static_cast<size_t>(j)] + idx : nullptr;
+    bool sat = false;
+    bool bad = false;
+    float num[3];
+    float* f = ps.f[j];
+    for (int c = 0; c < s.channels; ++c) {
+      const float raw = fp[c];
+      sat |= raw >= s.saturation_code;
+      num[c] = raw - d[c];
+      if (white) {
+        const float w = wp[c];
+        const float den = w - d[c];
+        // A clipped or unlit board pixel cannot normalise this sample (eq. 6 would be wrong
+        // or divide by ~0): the sample is unusable, never a NaN.
+        if (w >= s.saturation_code || den <= s.noise_floor_codes || den <= 0.0f) {
+          bad = true;
+          f[c] = 0.0f;
+        } else {
+          f[c] = num[c] * t.k[j][c] / den;
+        }
+      } else {
+        f[c] = num[c] * t.k[j][c];
+      }
+    }
+    if (s.channels == 1) {
+      f[1] = f[2] = f[0];
+      num[1] = num[2] = num[0];
+    }
+    const float mean_f = (f[0] + f[1] + f[2]) * (1.0f / 3.0f);
+    ps.mean[j] = mean_f;
+    ps.g[j] = p.use_luminance ? mean_f : f[g_channel == 1 ? 1 : 0];
+    const float signal = p.use_luminance ? (num[0] + num[1] + num[2]) * (1.0f / 3.0f) : num[g_channel == 1 ? 1 : 0];
+    ps.saturated[j] = sat;
+    ps.unusable[j] = bad;
+    ps.below_floor[j] = !bad && signal < s.noise_floor_codes;
+  }
+}
+
+bool InMask(const FlatFieldSetup& s, int x, int y) {
+  if (!s.mask) return true;
+  const size_t pix = static_cast<size_t>(y) * static_cast<size_t>(s.width) + static_cast<size_t>(x);
+  return s.mask[pix * static_cast<size_t>(s.mask_channels)] != 0;
+}
+
+SelectionParams ResolveSelection(const EstimatorOptions& o) {
+  SelectionParams p;
+  p.selection = o.selection;
+  p.w1 = static_cast<float>(o.w1);
+  p.w2 = static_cast<float>(o.w2);
+  p.use_luminance = o.use_luminance;
+  p.min_kept = std::max(3, o.min_kept);
+  p.max_sqrt_cond = static_cast<float>(o.max_sqrt_cond);
+  p.max_rejections = std::max(0, o.max_rejections);
+  p.outlier_fraction = static_cast<float>(o.outlier_fraction);
+  switch (o.selection) {
+    case Selection::kNone:  // plain least squares over every usable light
+      p.apply_w1 = false;
+      p.residual_rejection = false;
+      p.enforce_min_kept = false;
+      p.paper_average = true;
+      break;
+    case Selection::kPaperRule:  // §3.2 as published, eq. (6) averaged as published
+      p.apply_w1 = true;
+      p.residual_rejection = false;
+      p.enforce_min_kept = false;
+      p.paper_average = true;
+      break;
+    case Selection::kRobust:
+      p.apply_w1 = o.robust_use_w1;
+      p.residual_rejection = o.residual_rejection;
+      p.enforce_min_kept = o.enforce_min_kept;
+      p.paper_average = false;
+      break;
+  }
+  return p;
+}
+
+Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionParams& params,
+                                      const ReflectanceStep& refl, int threads, PassOutputs& out) {
+  if (!out.archive || !out.quality) {
+    return MakeError(ErrorCode::kInternal, "photometric pass without outputs");
+  }
+  auto& ar = *out.archive;
+  auto& q = *out.quality;
+  if (!ar.normal_x.SameSize(s.frames.empty() ? imaging::ImageF() : ar.normal_x) ||
+      ar.normal_x.width() != s.width || ar.normal_x.height() != s.height ||
+      q.kept_count.width() != s.width || q.kept_count.height() != s.height) {
+    return MakeError(ErrorCode::kInternal, "photometric pass outputs not allocated to the stack size");
+  }
+
+  // Distant lights: one eager cache of every kept subset, shared read-only.
+  const SubsetSolver shared_solver(s.centre_directions,
+                                   s.near_lights ? SubsetSolver::Fill::kLazy : SubsetSolver::Fill::kEager);
+  const bool per_thread_solver = s.near_lights || !shared_solver.cached();
+  TileConstants global_tile;
+  if (!s.near_lights) FillTile(s, 0.5 * s.width, 0.5 * s.height, global_tile);
+
+  tbb::enumerable_thread_specific<SubsetSolver> local_solvers(
+      [&] { return SubsetSolver(s.centre_directions, SubsetSolver::Fill::kLazy); });
+  tbb::enumerable_thread_specific<std::vector<SpecularCandidate>> local_candidates;
+  tbb::combinable<PassCounts> counts;
+  const int bands = (s.height + kBandRows - 1) / kBandRows;
+
+  auto run_band = [&](int band) {
+    SubsetSolver* solver = per_thread_solver ? &local_solvers.local()
+                                             : const_cast<SubsetSolver*>(&shared_solver);
+    auto& cands = local_candidates.local();
+    PassCounts& pc = counts.local();
+    PixelSamples ps;
+    TileConstants tile_storage;
+    const int y0 = band * kBandRows;
+    const int y1 = std::min(s.height, y0 + kBandRows);
+    const int tile_cols = s.near_lights ? kTileCols : s.width;
+    for (int x0 = 0; x0 < s.width; x0 += tile_cols) {
+      const int x1 = std::min(s.width, x0 + tile_cols);
+      const TileConstants* tile = &global_tile;
+      if (s.near_lights) {
+        FillTile(s, 0.5 * (x0 + x1), 0.5 * (y0 + y1), tile_storage);
+        solver->Reset(tile_storage.directions);
+        tile = &tile_storage;
+      }
+      for (int y = y0; y < y1; ++y) {
+        for (int x = x0; x < x1; ++x) {
+          PixelResult r;
+          if (InMask(s, x, y)) {
+            LoadSamples(s, params, *tile, x, y, ps);
+            SolvePixel(params, tile->directions, s.lights, *solver, ps, r);
+            SolveReflectance(params, tile->directions, s.lights, refl, ps, r);
+            ++pc.pixels;
+            pc.invalid += r.valid ? 0 : 1;
+            pc.saturated += (r.flags & kFlagSaturated) ? 1 : 0;
+            pc.shadowed += (r.flags & kFlagShadow) ? 1 : 0;
+            pc.highlight += (r.flags & kFlagHighlight) ? 1 : 0;
+            pc.bounded_reflectance += r.bounded ? 1 : 0;
+            pc.kept_sum += r.kept;
+            if (out.candidates && r.valid && x % out.specular_stride == 0 &&
+                y % out.specular_stride == 0) {
+              SpecularCandidate c;
+              if (ExtractHighlight(tile->directions, s.lights, refl, ps, r, out.candidate_floor, c)) {
+                c.x = x / out.specular_stride;
+                c.y = y / out.specular_stride;
+                cands.push_back(c);
+              }
+            }
+          } else {
+            r.flags = kFlagInvalid;
+          }
+          ar.normal_x.at(x, y) = r.n[0];
+          ar.normal_y.at(x, y) = r.n[1];
+          for (int k = 0; k < 3; ++k) ar.coefficients[static_cast<size_t>(k)].at(x, y) = r.sigma[k];
+          ar.confidence.at(x, y) = r.q;
+          q.kept_count.at(x, y) = static_cast<uint8_t>(std::min(r.kept, 255));
+          q.sqrt_cond.at(x, y) = r.sqrt_cond;
+          q.flags.at(x, y) = r.flags;
+          if (out.rho_prime) {
+            for (int c = 0; c < 3; ++c) out.rho_prime->at(x, y, c) = r.rho[c];
+          }
+          if (out.specular_normals && x % out.specular_stride == 0 && y % out.specular_stride == 0) {
+            for (int c = 0; c < 3; ++c)
+              out.specular_normals->at(x / out.specular_stride, y / out.specular_stride, c) = r.n[c];
+          }
+        }
+      }
+    }
+  };
+
+  tbb::task_arena arena(threads > 0 ? threads : tbb::task_arena::automatic);
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, bands, 1), [&](const tbb::blocked_range<int>& range) {
+      for (int b = range.begin(); b < range.end(); ++b) run_band(b);
+    });
+  });
+
+  PassCounts total;
+  counts.combine_each([&](const PassCounts& c) {
+    total.pixels += c.pixels;
+    total.invalid += c.invalid;
+    total.saturated += c.saturated;
+    total.shadowed += c.shadowed;
+    total.highlight += c.highlight;
+    total.bounded_reflectance += c.bounded_reflectance;
+    total.kept_sum += c.kept_sum;
+  });
+  if (out.candidates) {
+    for (auto& v : local_candidates) out.candidates->insert(out.candidates->end(), v.begin(), v.end());
+    // Thread scheduling must not change the fit: a fixed order.
+    std::sort(out.candidates->begin(), out.candidates->end(),
+              [](const SpecularCandidate& a, const SpecularCandidate& b) {
+                return a.y != b.y ? a.y < b.y : a.x < b.x;
+              });
+  }
+  return total;
+}
+
+}  // namespace impasto::estimator

@@ -1,0 +1,282 @@
+// Selection, eq. (4) normals, eqs (6)-(8) reflectance, eq. (16) highlights; see selection.h.
+#include "estimator/selection.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace impasto::estimator {
+
+namespace {
+
+// A light whose leave-one-out leverage 1 − h_jj is below this is the only one pinning a
+// direction of LᵀL: its residual says nothing (it is fitted exactly).
+constexpr float kMinOneMinusHat = 1e-3f;
+// Planes stay finite: rank-deficient subsets report this instead of ∞.
+constexpr float kMaxReportedSqrtCond = 1e6f;
+// A normal this far below the image plane is not a fit of a visible surface.
+constexpr float kMinNormalZ = -0.2f;
+
+inline uint32_t MaskOf(const uint8_t* kept, int lights) {
+  if (lights > kMaxCachedLights) return 0;
+  uint32_t m = 0;
+  for (int j = 0; j < lights; ++j) m |= static_cast<uint32_t>(kept[j]) << j;
+  return m;
+}
+
+inline void Fit(const SubsetSolve& sol, const float* g, int lights, float b[3]) {
+  b[0] = b[1] = b[2] = 0.0f;
+  const float* p0 = sol.pinv.data();
+  const float* p1 = p0 + lights;
+  const float* p2 = p1 + lights;
+  for (int j = 0; j < lights; ++j) {
+    b[0] += p0[j] * g[j];
+    b[1] += p1[j] * g[j];
+    b[2] += p2[j] * g[j];
+  }
+}
+
+inline float Dot(const float b[3], const Eigen::Vector3f& l) {
+  return b[0] * l.x() + b[1] * l.y() + b[2] * l.z();
+}
+
+}  // namespace
+
+float Confidence(int kept, float sqrt_cond, float rms_relative) {
+  // Kept count: 3 lights determine a normal with no check at all; ≥ 5 leave two redundant.
+  const float c_count = std::clamp((static_cast<float>(kept) - 2.0f) / 3.0f, 0.0f, 1.0f);
+  // METHOD.md: DiLiGenT error climbs with √cond (< 5: ~8°, 20-100: ~50°); the booth's full
+  // 9-lamp set has √cond ≈ 1.6, so full trust up to 3.
+  const float c_cond = std::min(1.0f, 3.0f / std::max(sqrt_cond, 1e-6f));
+  // A Lambertian residual of 10 % of the albedo halves the trust.
+  const float e = rms_relative / 0.1f;
+  const float c_fit = 1.0f / (1.0f + e * e);
+  return std::clamp(c_count * c_cond * c_fit, 1e-3f, 1.0f);
+}
+
+void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& dirs, int lights,
+                SubsetSolver& solver, const PixelSamples& ps, PixelResult& r) {
+  uint8_t* kept = r.kept_flags;
+  uint8_t readmit[kMaxLights];
+  // ρ̄: mean of ρ̄_j over the lights (§3.2).
+  float sum = 0.0f;
+  int n_sum = 0;
+  for (int j = 0; j < lights; ++j) {
+    if (ps.unusable[j]) continue;
+    sum += ps.mean[j];
+    ++n_sum;
+  }
+  const float rho_bar = n_sum > 0 ? sum / static_cast<float>(n_sum) : 0.0f;
+  int usable = 0;
+  int count = 0;
+  for (int j = 0; j < lights; ++j) {
+    readmit[j] = 0;
+    kept[j] = 0;
+    if (ps.unusable[j]) continue;
+    if (ps.saturated[j]) r.flags |= kFlagSaturated;
+    if (p.selection == Selection::kNone) {
+      kept[j] = 1;
+      ++usable;
+      ++count;
+      continue;
+    }
+    if (ps.saturated[j]) continue;  // a clipped value is never re-admitted
+    ++usable;
+    bool drop = false;
+    if (ps.below_floor[j] || ps.mean[j] < p.w2 * rho_bar) {  // shadow (§3.2 w2, noise floor)
+      r.flags |= kFlagShadow;
+      drop = true;
+    } else if (p.apply_w1 && ps.mean[j] > p.w1 * rho_bar) {  // highlight (§3.2 w1)
+      r.flags |= kFlagHighlight;
+      drop = true;
+    }
+    kept[j] = drop ? 0 : 1;
+    readmit[j] = drop ? 1 : 0;
+    count += drop ? 0 : 1;
+  }
+  uint32_t mask = MaskOf(kept, lights);
+  float b[3];
+
+  // Improvement: a minimum kept count and a √cond bound; the least outlying dropped samples
+  // come back until both hold (METHOD.md: the w1 rule leaves ill-conditioned subsets).
+  if (p.enforce_min_kept) {
+    const int target = std::min(p.min_kept, usable);
+    for (int iter = 0; iter < lights; ++iter) {
+      const SubsetSolve& sol = solver.Get(mask, kept);
+      if (count >= target && sol.solvable && sol.sqrt_cond <= p.max_sqrt_cond) break;
+      const bool have_fit = sol.solvable;
+      if (have_fit) Fit(sol, ps.g, lights, b);
+      int best = -1;
+      float best_e = 0.0f;
+      for (int j = 0; j < lights; ++j) {
+        if (!readmit[j]) continue;
+        const float e = have_fit ? std::abs(ps.g[j] - Dot(b, dirs[static_cast<size_t>(j)]))
+                                 : std::abs(ps.mean[j] - rho_bar);
+        if (best < 0 || e < best_e) {
+          best = j;
+          best_e = e;
+        }
+      }
+      if (best < 0) break;
+      kept[best] = 1;
+      readmit[best] = 0;
+      ++count;
+      mask = MaskOf(kept, lights);
+    }
+  }
+
+  // Improvement: residual-based rejection.  Drop the kept sample with the largest
+  // leave-one-out Lambertian residual |r_j| / (1 − h_jj) while it exceeds a fraction of the
+  // albedo; a light the fit puts behind the surface (b·l_j ≤ 0) goes first (attached shadow).
+  if (p.residual_rejection) {
+    const int floor_count = p.enforce_min_kept ? std::max(3, std::min(p.min_kept, usable)) : 3;
+    float score[kMaxLights];
+    float resid[kMaxLights];
+    for (int it = 0; it < p.max_rejections && count > floor_count; ++it) {
+      const SubsetSolve& sol = solver.Get(mask, kept);
+      if (!sol.solvable) break;
+      Fit(sol, ps.g, lights, b);
+      const float albedo = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+      if (!(albedo > 0.0f)) break;
+      const float threshold = p.outlier_fraction * albedo;
+      for (int j = 0; j < lights; ++j) {
+        score[j] = -1.0f;
+        if (!kept[j]) continue;
+        const float pred = Dot(b, dirs[static_cast<size_t>(j)]);
+        resid[j] = ps.g[j] - pred;
+        const float omh = 1.0f - sol.hat[static_cast<size_t>(j)];
+        if (omh < kMinOneMinusHat) continue;
+        score[j] = pred <= 0.0f ? std::numeric_limits<float>::max() : std::abs(resid[j]) / omh;
+      }
+      int removed = -1;
+      for (int tries = 0; tries < count; ++tries) {
+        int best = -1;
+        for (int j = 0; j < lights; ++j) {
+          if (score[j] > threshold && (best < 0 || score[j] > score[best])) best = j;
+        }
+        if (best < 0) break;
+        kept[best] = 0;
+        const uint32_t trial = MaskOf(kept, lights);
+        const SubsetSolve& t = solver.Get(trial, kept);
+        const bool ok = t.solvable && (!p.enforce_min_kept || t.sqrt_cond <= p.max_sqrt_cond);
+        if (ok) {
+          removed = best;
+          mask = trial;
+          break;
+        }
+        kept[best] = 1;
+        score[best] = -1.0f;
+      }
+      if (removed < 0) break;
+      --count;
+      r.flags |= resid[removed] > 0.0f ? kFlagHighlight : kFlagShadow;
+    }
+  }
+
+  const SubsetSolve& sol = solver.Get(mask, kept);
+  r.kept = count;
+  r.sqrt_cond = std::min(sol.sqrt_cond, kMaxReportedSqrtCond);
+  if (!sol.solvable) {
+    r.flags |= kFlagInvalid;
+    return;
+  }
+  Fit(sol, ps.g, lights, b);
+  const float albedo = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+  if (!(albedo > 1e-6f) || !std::isfinite(albedo) || b[2] / albedo < kMinNormalZ) {
+    r.flags |= kFlagInvalid;
+    return;
+  }
+  float n[3] = {b[0] / albedo, b[1] / albedo, b[2] / albedo};
+  if (n[2] < 0.0f) {  // slightly behind the image plane: the nearest visible normal
+    const float t = std::sqrt(n[0] * n[0] + n[1] * n[1]);
+    n[0] /= t;
+    n[1] /= t;
+    n[2] = 0.0f;
+  }
+  float ss = 0.0f;
+  for (int j = 0; j < lights; ++j) {
+    if (!kept[j]) continue;
+    const float e = ps.g[j] - Dot(b, dirs[static_cast<size_t>(j)]);
+    ss += e * e;
+  }
+  r.rms_relative = std::sqrt(ss / static_cast<float>(count)) / albedo;
+  r.n[0] = n[0];
+  r.n[1] = n[1];
+  r.n[2] = n[2];
+  r.albedo = albedo;
+  r.valid = true;
+  r.q = Confidence(count, r.sqrt_cond, r.rms_relative);
+}
+
+void SolveReflectance(const SelectionParams& p, const std::vector<Eigen::Vector3f>& dirs, int lights,
+                      const ReflectanceStep& refl, const PixelSamples& ps, PixelResult& r) {
+  if (!r.valid) return;
+  const Eigen::Vector3f n(r.n[0], r.n[1], r.n[2]);
+  float acc[3] = {0.0f, 0.0f, 0.0f};
+  float weight = 0.0f;
+  for (int j = 0; j < lights; ++j) {
+    if (!r.kept_flags[j]) continue;
+    const float c = n.dot(dirs[static_cast<size_t>(j)]);
+    if (c < p.min_cos_reflectance) continue;
+    if (p.paper_average) {  // eq. (6) as published: average of I′/cos θ over the kept lights
+      for (int k = 0; k < 3; ++k) acc[k] += ps.f[j][k] / c;
+      weight += 1.0f;
+    } else {  // least squares of I′_j = ρ′ cos θ_j: the same model, less noise at low cos θ
+      for (int k = 0; k < 3; ++k) acc[k] += ps.f[j][k] * c;
+      weight += c * c;
+    }
+  }
+  if (!(weight > 0.0f)) {
+    // Every kept light grazes the surface: ρ′ would divide by cos θ → 0 (eq. 6).
+    r = PixelResult{.n = {0.0f, 0.0f, 1.0f}, .kept = r.kept, .flags = static_cast<uint8_t>(r.flags | kFlagInvalid)};
+    return;
+  }
+  const Eigen::Vector3f rho(acc[0] / weight, acc[1] / weight, acc[2] / weight);
+  Eigen::Vector3f sigma = refl.solve * rho;  // eq. (8)
+  bool out_of_bounds = false;
+  for (const auto& row : refl.check_rows) {
+    const float s = row.dot(sigma);
+    // 2 % slack: noise alone must not send every dark pixel through the bounded solve.
+    if (s < -0.02f || s > 1.02f) {
+      out_of_bounds = true;
+      break;
+    }
+  }
+  if (out_of_bounds && refl.bounded) {
+    sigma = refl.bounded(refl.model, rho.cast<double>()).cast<float>();
+    r.bounded = true;
+  }
+  for (int k = 0; k < 3; ++k) {
+    r.rho[k] = rho[k];
+    r.sigma[k] = std::isfinite(sigma[k]) ? sigma[k] : 0.0f;
+  }
+}
+
+bool ExtractHighlight(const std::vector<Eigen::Vector3f>& dirs, int lights, const ReflectanceStep& refl,
+                      const PixelSamples& ps, const PixelResult& r, float floor, SpecularCandidate& out) {
+  const Eigen::Vector3f n(r.n[0], r.n[1], r.n[2]);
+  int best = -1;
+  float best_v = 0.0f;
+  float best_cos = 0.0f;
+  for (int j = 0; j < lights; ++j) {
+    if (ps.unusable[j]) continue;
+    const float c = n.dot(dirs[static_cast<size_t>(j)]);
+    if (c < 0.1f) continue;  // eq. (15) divides by cos θ_l: grazing lights only add noise
+    const float v = ps.mean[j] / c;
+    if (best < 0 || v > best_v) {
+      best = j;
+      best_v = v;
+      best_cos = c;
+    }
+  }
+  if (best < 0 || ps.saturated[best]) return false;
+  const Eigen::Vector3f sigma(r.sigma[0], r.sigma[1], r.sigma[2]);
+  const Eigen::Vector3f rho_d = refl.h * sigma;  // eq. (14)
+  Eigen::Vector3d rho_s;
+  for (int k = 0; k < 3; ++k) rho_s(k) = ps.f[best][k] / best_cos - rho_d(k);  // eq. (16)
+  if (rho_s.norm() / std::sqrt(3.0) < floor) return false;
+  out.light = best;
+  out.rho_s = rho_s;
+  return true;
+}
+
+}  // namespace impasto::estimator

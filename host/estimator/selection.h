@@ -1,0 +1,74 @@
+// Per-pixel data selection (§3.2 and the project's robust rule), the least-squares normal of
+// eq. (4), the diffuse reflectance of eqs (6)-(8) and the highlight sample of eq. (16).
+// Plain functions on fixed-size scratch: no heap allocation per pixel.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "estimator/light_solver.h"
+#include "estimator/photometric.h"
+
+namespace impasto::estimator {
+
+// The samples of one pixel after dark subtraction and flat-field (eqs 3, 6), white units.
+struct PixelSamples {
+  float f[kMaxLights][3];       // I′_jc
+  float mean[kMaxLights];       // ρ̄_j: mean of the RGB outputs (§3.2)
+  float g[kMaxLights];          // the photometric-stereo intensity: G channel or luminance
+  bool saturated[kMaxLights];   // clipped raw sample
+  bool unusable[kMaxLights];    // the white board cannot normalise it
+  bool below_floor[kMaxLights]; // (I − D) within the noise: a shadow by absolute threshold
+};
+
+struct PixelResult {
+  float n[3] = {0.0f, 0.0f, 1.0f};  // unit normal, N.Z ≥ 0; (0, 0, 1) when invalid
+  float albedo = 0.0f;              // |b| of eq. (4) in white units
+  float rho[3] = {0.0f, 0.0f, 0.0f};    // ρ′ at normal incidence (eq. 6)
+  float sigma[3] = {0.0f, 0.0f, 0.0f};  // basis coefficients (eq. 8)
+  float q = 0.0f;                   // confidence in [0, 1], 0 = invalid
+  float sqrt_cond = 0.0f;
+  float rms_relative = 0.0f;        // RMS Lambertian residual of the kept lights / albedo
+  int kept = 0;
+  uint8_t flags = 0;
+  bool valid = false;
+  bool bounded = false;             // σ came from the bounded solve
+  uint8_t kept_flags[kMaxLights];
+};
+
+// Multipliers applied to (I − D) [÷ (W − D)] per light and channel, for one geometry tile
+// (the whole canvas for distant lamps).
+struct TileConstants {
+  std::vector<Eigen::Vector3f> directions;
+  float k[kMaxLights][3];
+};
+// Directions and flat-field constants for a tile centred at continuous pixel (cx, cy).
+void FillTile(const FlatFieldSetup& setup, double cx, double cy, TileConstants& tile);
+// Eqs (3), (6) for every sample of pixel (x, y).
+void LoadSamples(const FlatFieldSetup& setup, const SelectionParams& params,
+                 const TileConstants& tile, int x, int y, PixelSamples& samples);
+bool InMask(const FlatFieldSetup& setup, int x, int y);
+
+// Selection and the normal; fills n, albedo, kept, flags, sqrt_cond, q, valid.
+void SolvePixel(const SelectionParams& params, const std::vector<Eigen::Vector3f>& directions,
+                int lights, SubsetSolver& solver, const PixelSamples& ps, PixelResult& r);
+
+// ρ′ from the kept lights and σ = Mρ′ (bounded when Ŝ leaves [0, 1]).  A pixel whose every
+// kept light is grazing (cos θ < min_cos_reflectance, eq. 6) becomes invalid.
+void SolveReflectance(const SelectionParams& params, const std::vector<Eigen::Vector3f>& directions,
+                      int lights, const ReflectanceStep& refl, const PixelSamples& ps,
+                      PixelResult& r);
+
+// Eq. (16): j* = argmax_j of ρ′_j over all lights, ρ_S = ρ′_{j*} − ρ_D.  False when j* is
+// clipped (its value is unknown) or ‖ρ_S‖/√3 is below `floor`.
+bool ExtractHighlight(const std::vector<Eigen::Vector3f>& directions, int lights,
+                      const ReflectanceStep& refl, const PixelSamples& ps, const PixelResult& r,
+                      float floor, SpecularCandidate& out);
+
+// The confidence of a valid pixel from its kept count, √cond and relative residual (see
+// docs/estimator.md "Quality"): never 0 for a valid pixel, 1 for a well-posed clean fit.
+float Confidence(int kept, float sqrt_cond, float rms_relative);
+
+}  // namespace impasto::estimator

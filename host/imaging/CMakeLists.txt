@@ -1,0 +1,20 @@
+# impasto_imaging: image file I/O through OpenImageIO, the stack readers (manifest, DiLiGenT,
+# RTI .lp) and writer (manifest), and a small MATLAB v5 reader for DiLiGenT ground truth.
+find_package(ZLIB REQUIRED)
+
+impasto_library(impasto_imaging
+  SOURCES
+    image_io.cpp
+    mat_v5.cpp
+    stack_read.cpp
+    diligent.cpp
+    rti_lp.cpp
+    manifest_read.cpp
+    manifest_write.cpp
+  DEPS impasto_common impasto_spectral OpenImageIO::OpenImageIO Eigen3::Eigen
+  PRIVATE_DEPS ZLIB::ZLIB nlohmann_json::nlohmann_json fmt::fmt)
+
+impasto_test(impasto_imaging_test
+  SOURCES image_io_test.cpp
+  DEPS impasto_imaging
+  TIMEOUT 60)

@@ -1,0 +1,35 @@
+// Writing renders: 8- or 16-bit PNG, 16-bit TIFF, float OpenEXR (and an animated GIF for
+// sequences), each tagged with its colour space where the format allows.  Here rather than in
+// imaging/image_io because the display spaces need tags image_io does not carry (Display P3,
+// XYZ, EXR chromaticities).  Written atomically; NaN/Inf refused before any file exists.
+#pragma once
+
+#include <filesystem>
+#include <vector>
+
+#include "common/result.h"
+#include "imaging/image.h"
+#include "render/colour_out.h"
+
+namespace impasto::render {
+
+struct WriteOptions {
+  OutputSpace space = OutputSpace::kSrgb;
+  int png_bits = 8;  // 8 or 16; TIFF is always 16-bit, EXR always 32-bit float
+};
+
+// `image` holds linear values in `space` (colour_out.h).  By extension: .png, .tif/.tiff,
+// .exr.  Integer files get the sRGB transfer for sRGB/P3 and are linear otherwise, clamped
+// to [0, 1] and rounded; EXR keeps linear floats and the primaries as `chromaticities`.
+Status WriteRender(const imaging::ImageF& image, const std::filesystem::path& path,
+                   const WriteOptions& options);
+
+// The frames as one animated file (.gif: 8-bit, OpenImageIO's GIF writer, looping).
+Status WriteAnimation(const std::vector<imaging::ImageF>& frames,
+                      const std::filesystem::path& path, const WriteOptions& options,
+                      double frames_per_second);
+
+// Quantises linear values to 8 or 16 bits with the space's transfer.  Exposed for tests.
+std::vector<uint16_t> Quantise(const imaging::ImageF& image, OutputSpace space, int bits);
+
+}  // namespace impasto::render

@@ -1,0 +1,134 @@
+// Calibration captures (calibration issue item 6): mirror spheres under each lamp, the white
+// board alone, and an exposure series of a grey target.  Each writes what a calibration tool
+// should recover into scene_truth_json.
+#include <algorithm>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/simulate.h"
+
+namespace impasto::sim {
+namespace {
+
+using nlohmann::json;
+
+Simulation Begin(const SceneConfig& config, SimInputs inputs) {
+  Simulation sim;
+  sim.config = config;
+  sim.inputs = std::move(inputs);
+  FillStackMetadata(&sim);
+  return sim;
+}
+
+// Exposure as in the painting scene: the white board under the brightest lamp at the
+// canvas centre reaches exposure_fraction of full well.
+Status SetExposure(Simulation* sim) {
+  double best = 0.0;
+  for (size_t j = 0; j < sim->inputs.lamps.lamps.size(); ++j) {
+    const LampAt la = LampAtPoint(sim->inputs.lamps.lamps[j], Eigen::Vector3d::Zero());
+    best = std::max(best, sim->inputs.lamps.intensities[j] * std::max(0.0, la.l.z()));
+  }
+  if (!(best > 0.0)) return MakeError(ErrorCode::kInvalidArgument, "no lamp lights the canvas", "rig");
+  sim->exposure_e = sim->config.sensor.exposure_fraction * sim->config.sensor.full_well_e /
+                    (sim->config.white_reflectance * best);
+  return OkStatus();
+}
+
+}  // namespace
+
+Result<Simulation> SimulateWhite(const SceneConfig& config, SimInputs inputs) {
+  Simulation sim = Begin(config, std::move(inputs));
+  IMPASTO_RETURN_IF_ERROR(SetExposure(&sim));
+  RenderWhiteAndDark(&sim);
+  // The board captures are the stack's frames (what a calibration tool reads); the same
+  // images also fill the white list so the stack stays self-consistent.
+  for (size_t j = 0; j < sim.stack.white.size(); ++j) {
+    imaging::Frame f;
+    f.lamp = sim.inputs.lamps.lamps[j];
+    f.image = sim.stack.white[j];
+    f.file = sim.frame_names[j] + (config.format == "png" ? ".png" : ".tiff");
+    sim.stack.frames.push_back(std::move(f));
+  }
+  sim.clean = sim.clean_white;
+  imaging::ImageU16 dark;
+  imaging::ImageF clean_dark;
+  const bool clean = WantsClean(config);
+  RenderFrame(sim, Stream::kDark, 0, [&](int, double* e) {
+    std::fill(e, e + 3 * config.width, 0.0);
+  }, &dark, clean ? &clean_dark : nullptr);
+  sim.stack.dark = std::move(dark);
+  if (clean) sim.clean_dark = std::move(clean_dark);
+  json t;
+  t["scene"] = "white";
+  t["model"] = "electrons = exposure_e * I_j * (r_c/r)^2 * cos(theta_W) * white_reflectance * "
+               "white_rgb[i]; r_c = lamp distance to the canvas centre";
+  t["exposure_e"] = sim.exposure_e;
+  sim.scene_truth_json = t.dump(2);
+  return sim;
+}
+
+Result<Simulation> SimulateLinearity(const SceneConfig& config, SimInputs inputs) {
+  Simulation sim = Begin(config, std::move(inputs));
+  IMPASTO_RETURN_IF_ERROR(SetExposure(&sim));
+  const LinearityConfig& lc = config.linearity;
+  // The lamp nearest the camera axis lights the target (TOP in booth9).
+  size_t top = 0;
+  for (size_t j = 0; j < sim.inputs.lamps.lamps.size(); ++j) {
+    if (sim.inputs.lamps.lamps[j].direction.z() > sim.inputs.lamps.lamps[top].direction.z()) top = j;
+  }
+  const imaging::Lamp lamp = sim.inputs.lamps.lamps[top];
+  const std::array<double, 3> grey =
+      PaintRgb(sim.inputs, spectral::Spectrum::Constant(lc.target_reflectance));
+  const double grey_max = std::max({grey[0], grey[1], grey[2]});
+  const SensorModel sensor(config.sensor);
+  const LampAt centre = LampAtPoint(lamp, Eigen::Vector3d::Zero());
+  const double centre_signal = centre.l.z() * grey_max;  // brightest channel, canvas centre
+  const bool clean = WantsClean(config);
+  sim.frame_names.clear();
+  json exposures = json::array();
+  for (int s = 0; s < lc.steps; ++s) {
+    // Geometric series: equal steps in stops between min and max fraction of full well.
+    const double fraction =
+        lc.min_fraction * std::pow(lc.max_fraction / lc.min_fraction, s / double(lc.steps - 1));
+    const double k = fraction * config.sensor.full_well_e / centre_signal;
+    auto signal = [&](int y, double* e) {
+      for (int x = 0; x < config.width; ++x) {
+        const LampAt la = LampAtPoint(lamp, PixelToCanvasMm(x, y, config.width, config.height,
+                                                            config.pixel_pitch_mm));
+        for (int i = 0; i < 3; ++i) e[3 * x + i] = k * la.falloff * std::max(0.0, la.l.z()) * grey[i];
+      }
+    };
+    char name[32];
+    std::snprintf(name, sizeof name, "exposure_%02d", s);
+    sim.frame_names.push_back(name);
+    imaging::Frame f;
+    f.lamp = lamp;
+    f.file = std::string(name) + (config.format == "png" ? ".png" : ".tiff");
+    imaging::ImageF clean_frame;
+    RenderFrame(sim, Stream::kFrame, static_cast<uint32_t>(s), signal, &f.image,
+                clean ? &clean_frame : nullptr);
+    sim.stack.frames.push_back(std::move(f));
+    if (clean) sim.clean.push_back(std::move(clean_frame));
+    exposures.push_back({{"file", std::string(name)},
+                         {"relative_exposure", fraction / lc.min_fraction},
+                         {"centre_electrons_max_channel", fraction * config.sensor.full_well_e},
+                         {"centre_clean_dn_max_channel",
+                          sensor.CleanDn(fraction * config.sensor.full_well_e)}});
+  }
+  json t;
+  t["scene"] = "linearity";
+  t["lamp"] = lamp.name;
+  t["target_reflectance"] = lc.target_reflectance;
+  t["exposures"] = exposures;
+  t["black_level_dn"] = sensor.black_dn();
+  t["saturation_dn"] = sensor.white_dn();
+  t["knee_fraction"] = config.sensor.knee_fraction;
+  t["knee_dn"] = sensor.CleanDn(config.sensor.knee_fraction * config.sensor.full_well_e);
+  // Where the response falls 1 % below linear: the threshold a linearity tool must find.
+  t["linearity_limit_1pct_dn"] = sensor.LinearityLimitDn(0.01);
+  sim.scene_truth_json = t.dump(2);
+  return sim;
+}
+
+}  // namespace impasto::sim

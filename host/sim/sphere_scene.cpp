@@ -1,0 +1,220 @@
+// Mirror spheres on a matte grey card under each lamp, for light-direction and lamp-position
+// calibration (calibration issue item 6).  Ray cast per sub-sample: a camera ray either hits
+// a sphere (perfect mirror: it then sees the lamp's disc, the lit card, or the black booth)
+// or the card (Lambertian, with the spheres' cast shadows).  Two spheres at known places let
+// a tool triangulate near lamps.
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/simulate.h"
+
+namespace impasto::sim {
+namespace {
+
+using nlohmann::json;
+constexpr double kPi = std::numbers::pi;
+
+struct Sphere {
+  Eigen::Vector3d centre;
+  double radius;
+};
+
+// Nearest intersection t > 0 of o + t d (d unit) with the sphere, or −1.
+double Hit(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const Sphere& s) {
+  const Eigen::Vector3d oc = o - s.centre;
+  const double b = oc.dot(d);
+  const double disc = b * b - (oc.squaredNorm() - s.radius * s.radius);
+  if (disc < 0.0) return -1.0;
+  const double q = std::sqrt(disc);
+  if (-b - q > 1e-9) return -b - q;
+  if (-b + q > 1e-9) return -b + q;
+  return -1.0;
+}
+
+struct SceneView {
+  const SceneConfig& c;
+  const imaging::Lamp& lamp;
+  std::vector<Sphere> spheres;
+  double lamp_radiance;  // signal of the lamp seen in a perfect mirror (normalised units)
+  double cos_angular_radius;  // lamps at infinity: the cone the lamp fills
+
+  // Normalised signal of the card at p (z = 0): cos θ · falloff · ρ, 0 in a cast shadow.
+  double Card(const Eigen::Vector3d& p) const {
+    const LampAt la = LampAtPoint(lamp, p);
+    for (const Sphere& s : spheres) {
+      const double t = Hit(p, la.l, s);
+      const double t_max = lamp.position_mm ? (*lamp.position_mm - p).norm() : 1e30;
+      if (t > 0.0 && t < t_max) return 0.0;
+    }
+    return std::max(0.0, la.l.z()) * la.falloff * c.sphere.background_reflectance;
+  }
+
+  // Whether the ray from x along r (unit) sees the lamp.
+  bool SeesLamp(const Eigen::Vector3d& x, const Eigen::Vector3d& r) const {
+    if (!lamp.position_mm) return r.dot(lamp.direction) >= cos_angular_radius;
+    const Eigen::Vector3d to_lamp = *lamp.position_mm - x;
+    const double along = to_lamp.dot(r);
+    if (along <= 0.0) return false;
+    return (to_lamp - along * r).norm() <= c.sphere.lamp_radius_mm;
+  }
+
+  // Normalised signal along the camera ray o + t d.
+  double Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
+    double best_t = 1e30;
+    const Sphere* hit = nullptr;
+    for (const Sphere& s : spheres) {
+      const double t = Hit(o, d, s);
+      if (t > 0.0 && t < best_t) {
+        best_t = t;
+        hit = &s;
+      }
+    }
+    if (!hit) {
+      const double t = -o.z() / d.z();
+      return Card(o + t * d);
+    }
+    const Eigen::Vector3d x = o + best_t * d;
+    const Eigen::Vector3d n = (x - hit->centre) / hit->radius;
+    const Eigen::Vector3d r = d - 2.0 * d.dot(n) * n;  // mirror reflection
+    const double rho = c.sphere.mirror_reflectance;
+    if (SeesLamp(x, r)) return rho * lamp_radiance;
+    if (r.z() < 0.0) {  // the reflected ray lands on the card (one bounce)
+      const double t = -x.z() / r.z();
+      return rho * Card(x + t * r);
+    }
+    return 0.0;  // the black booth
+  }
+};
+
+}  // namespace
+
+Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
+  Simulation sim;
+  sim.config = config;
+  sim.inputs = std::move(inputs);
+  FillStackMetadata(&sim);
+  const SceneConfig& c = config;
+  double best = 0.0;
+  for (size_t j = 0; j < sim.inputs.lamps.lamps.size(); ++j) {
+    best = std::max(best, sim.inputs.lamps.intensities[j] *
+                              std::max(0.0, sim.inputs.lamps.lamps[j].direction.z()));
+  }
+  if (!(best > 0.0)) return MakeError(ErrorCode::kInvalidArgument, "no lamp lights the canvas", "rig");
+  sim.exposure_e = c.sensor.exposure_fraction * c.sensor.full_well_e / (c.white_reflectance * best);
+  const double radius = 0.5 * c.sphere.diameter_mm;
+  std::vector<Sphere> spheres;
+  for (const Eigen::Vector2d& xy : c.sphere.centres_mm) {
+    spheres.push_back({Eigen::Vector3d(xy.x(), xy.y(), radius), radius});  // resting on the card
+  }
+  const std::array<double, 3> white = WhiteRgb(sim.inputs);
+  const bool clean = WantsClean(c);
+  const int ss = c.sphere.supersampling;
+  const double pitch = c.pixel_pitch_mm;
+  json lamps_truth = json::array();
+  for (size_t j = 0; j < sim.inputs.lamps.lamps.size(); ++j) {
+    const imaging::Lamp& lamp = sim.inputs.lamps.lamps[j];
+    const double intensity = sim.inputs.lamps.intensities[j];
+    // A disc of radius a at distance r_c giving irradiance 1 at the canvas centre has
+    // radiance 1 / (π a²/r_c²); a mirror shows it as π·radiance = r_c²/a² in the units where
+    // a white diffuser at normal incidence reads 1.  At infinity: 1 / (π α²) likewise.
+    const double alpha = c.sphere.lamp_angular_radius_deg * kPi / 180.0;
+    const double radiance =
+        lamp.position_mm ? lamp.position_mm->squaredNorm() /
+                               (c.sphere.lamp_radius_mm * c.sphere.lamp_radius_mm)
+                         : 1.0 / (alpha * alpha);
+    SceneView view{c, lamp, spheres, radiance, std::cos(alpha)};
+    auto signal = [&](int y, double* e) {
+      for (int x = 0; x < c.width; ++x) {
+        const Eigen::Vector3d p = PixelToCanvasMm(x, y, c.width, c.height, pitch);
+        bool near_sphere = false;
+        for (const Sphere& s : spheres) {
+          // A perspective camera sees the silhouette displaced outward by up to about a
+          // radius at the canvas plane; widen the supersampled zone accordingly.
+          const double margin = 2.0 * pitch + (c.camera_distance_mm > 0.0 ? s.radius : 0.0);
+          near_sphere |= std::hypot(p.x() - s.centre.x(), p.y() - s.centre.y()) <
+                         s.radius + margin;
+        }
+        const int n = near_sphere ? ss : 1;
+        double sum = 0.0;
+        for (int sy = 0; sy < n; ++sy) {
+          for (int sx = 0; sx < n; ++sx) {
+            const Eigen::Vector3d q = p + Eigen::Vector3d((sx + 0.5) / n - 0.5,
+                                                          0.5 - (sy + 0.5) / n, 0.0) * pitch;
+            Eigen::Vector3d o, d;
+            if (c.camera_distance_mm > 0.0) {
+              o = Eigen::Vector3d(0.0, 0.0, c.camera_distance_mm);
+              d = (q - o).normalized();
+            } else {
+              o = Eigen::Vector3d(q.x(), q.y(), 10.0 * c.sphere.diameter_mm + 100.0);
+              d = Eigen::Vector3d(0.0, 0.0, -1.0);
+            }
+            sum += view.Trace(o, d);
+          }
+        }
+        const double s = sim.exposure_e * intensity * sum / (n * n);
+        for (int i = 0; i < 3; ++i) e[3 * x + i] = s * white[i];
+      }
+    };
+    imaging::Frame f;
+    f.lamp = lamp;
+    f.file = sim.frame_names[j] + (c.format == "png" ? ".png" : ".tiff");
+    imaging::ImageF clean_frame;
+    RenderFrame(sim, Stream::kCalib, static_cast<uint32_t>(j), signal, &f.image,
+                clean ? &clean_frame : nullptr);
+    sim.stack.frames.push_back(std::move(f));
+    if (clean) sim.clean.push_back(std::move(clean_frame));
+    // Where each sphere shows the lamp's centre: the mirror point with n ∝ v + l, found by
+    // fixed-point iteration (l depends on the point for a near lamp; converges in a few
+    // steps since the sphere is small against the lamp distance).
+    json highlights = json::array();
+    for (const Sphere& s : spheres) {
+      Eigen::Vector3d l = lamp.position_mm ? (*lamp.position_mm - s.centre).normalized()
+                                           : lamp.direction;
+      Eigen::Vector3d x = s.centre;
+      for (int it = 0; it < 50; ++it) {
+        const Eigen::Vector3d v = c.camera_distance_mm > 0.0
+            ? (Eigen::Vector3d(0, 0, c.camera_distance_mm) - x).normalized()
+            : Eigen::Vector3d(0, 0, 1);
+        x = s.centre + s.radius * (v + l).normalized();
+        if (lamp.position_mm) l = (*lamp.position_mm - x).normalized();
+      }
+      const Eigen::Vector2d px(x.x() / pitch + 0.5 * c.width - 0.5,
+                               0.5 * c.height - x.y() / pitch - 0.5);
+      highlights.push_back({{"point_mm", {x.x(), x.y(), x.z()}},
+                            {"pixel", {px.x(), px.y()}},
+                            {"light_direction", {l.x(), l.y(), l.z()}}});
+    }
+    lamps_truth.push_back({{"name", lamp.name}, {"highlights", highlights}});
+  }
+  RenderWhiteAndDark(&sim);
+  imaging::ImageU16 dark;
+  imaging::ImageF clean_dark;
+  RenderFrame(sim, Stream::kDark, 0, [&](int, double* e) { std::fill(e, e + 3 * c.width, 0.0); },
+              &dark, clean ? &clean_dark : nullptr);
+  sim.stack.dark = std::move(dark);
+  if (clean) sim.clean_dark = std::move(clean_dark);
+  json spheres_truth = json::array();
+  for (const Sphere& s : spheres) {
+    spheres_truth.push_back(
+        {{"centre_mm", {s.centre.x(), s.centre.y(), s.centre.z()}},
+         {"radius_mm", s.radius},
+         {"centre_pixel", {s.centre.x() / pitch + 0.5 * c.width - 0.5,
+                           0.5 * c.height - s.centre.y() / pitch - 0.5}},
+         {"radius_px", s.radius / pitch}});
+  }
+  json t;
+  t["scene"] = "sphere";
+  t["spheres"] = spheres_truth;
+  t["lamps"] = lamps_truth;
+  t["mirror_reflectance"] = c.sphere.mirror_reflectance;
+  t["background_reflectance"] = c.sphere.background_reflectance;
+  t["lamp_radius_mm"] = c.sphere.lamp_radius_mm;
+  t["note"] = "pixel coordinates are 0-based with pixel centres at integers, x right, y down";
+  sim.scene_truth_json = t.dump(2);
+  return sim;
+}
+
+}  // namespace impasto::sim

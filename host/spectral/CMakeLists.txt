@@ -1,0 +1,31 @@
+# The spectral and colour core: grids, spectra, table loading, colorimetry.  Every other host
+# library builds on it; it depends only on common and Eigen (nlohmann_json reads sidecars).
+impasto_library(impasto_spectral
+  SOURCES
+    spectrum.cpp
+    resample.cpp
+    csv.cpp
+    sha256.cpp
+    table.cpp
+    library.cpp
+    colorimetry.cpp
+    delta_e.cpp
+    rgb.cpp
+    cct_illuminants.cpp
+  DEPS impasto_common Eigen3::Eigen
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+
+impasto_test(impasto_spectral_test
+  SOURCES
+    spectrum_test.cpp
+    library_test.cpp
+    resample_test.cpp
+    table_test.cpp
+    delta_e_test.cpp
+    golden_test.cpp
+    colorimetry_test.cpp
+    rgb_test.cpp
+    cct_illuminants_test.cpp
+    test_util.cpp
+  DEPS impasto_spectral
+  TIMEOUT 60)

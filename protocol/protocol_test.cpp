@@ -1,0 +1,157 @@
+// CRC, COBS, framing and schema checked against outside references: the CRC catalogue's
+// check value, the COBS paper's / Wikipedia's worked examples, and hand-computed layouts.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "protocol/cobs.h"
+#include "protocol/crc16.h"
+#include "protocol/frame.h"
+#include "protocol/messages.h"
+
+namespace {
+
+using Bytes = std::vector<uint8_t>;
+
+TEST(Crc16, MatchesTheCatalogueCheckValue) {
+  const char* check = "123456789";
+  // reveng CRC catalogue, CRC-16/IBM-3740 (CCITT-FALSE): check=0x29b1. Exact.
+  EXPECT_EQ(impasto_crc16(reinterpret_cast<const uint8_t*>(check), 9), 0x29B1);
+  EXPECT_EQ(impasto_crc16(nullptr, 0), 0xFFFF);  // init value, no data
+}
+
+TEST(Fnv1a, MatchesThePublishedTestVectors) {
+  // Landon Curt Noll's FNV test suite: FNV-1a 32 of "" and "a". Exact.
+  EXPECT_EQ(impasto_fnv1a32(""), 0x811C9DC5u);
+  EXPECT_EQ(impasto_fnv1a32("a"), 0xE40C292Cu);
+}
+
+Bytes Encode(const Bytes& in) {
+  Bytes out(IMPASTO_COBS_MAX_ENCODED(in.size()));
+  size_t n = impasto_cobs_encode(in.data(), in.size(), out.data(), out.size());
+  out.resize(n);
+  return out;
+}
+
+Bytes Range(int first, int last) {
+  Bytes b;
+  for (int v = first; v <= last; ++v) b.push_back(static_cast<uint8_t>(v));
+  return b;
+}
+
+TEST(Cobs, EncodesTheWikipediaExamples) {
+  // en.wikipedia.org/wiki/Consistent_Overhead_Byte_Stuffing, "Encoding examples" 1-6, 7, 9.
+  EXPECT_EQ(Encode({0x00}), (Bytes{0x01, 0x01}));
+  EXPECT_EQ(Encode({0x00, 0x00}), (Bytes{0x01, 0x01, 0x01}));
+  EXPECT_EQ(Encode({0x00, 0x11, 0x00}), (Bytes{0x01, 0x02, 0x11, 0x01}));
+  EXPECT_EQ(Encode({0x11, 0x22, 0x00, 0x33}), (Bytes{0x03, 0x11, 0x22, 0x02, 0x33}));
+  EXPECT_EQ(Encode({0x11, 0x22, 0x33, 0x44}), (Bytes{0x05, 0x11, 0x22, 0x33, 0x44}));
+  EXPECT_EQ(Encode({0x11, 0x00, 0x00, 0x00}), (Bytes{0x02, 0x11, 0x01, 0x01, 0x01}));
+  Bytes seven = {0xFF};
+  Bytes r = Range(0x01, 0xFE);
+  seven.insert(seven.end(), r.begin(), r.end());
+  EXPECT_EQ(Encode(Range(0x01, 0xFE)), seven);
+  Bytes nine = seven;
+  nine.push_back(0x02);
+  nine.push_back(0xFF);
+  EXPECT_EQ(Encode(Range(0x01, 0xFF)), nine);
+}
+
+TEST(Cobs, DecodeInvertsEncodeAndRejectsGarbage) {
+  for (const Bytes& in : {Bytes{}, Bytes{0}, Range(0, 255), Range(1, 254), Bytes{7, 0, 0, 9}}) {
+    Bytes enc = Encode(in);
+    Bytes dec(in.size() + 1);
+    long n = impasto_cobs_decode(enc.data(), enc.size(), dec.data(), dec.size());
+    ASSERT_EQ(n, static_cast<long>(in.size()));
+    dec.resize(static_cast<size_t>(n));
+    EXPECT_EQ(dec, in);
+  }
+  uint8_t out[8];
+  const uint8_t zero_inside[] = {0x03, 0x11, 0x00};
+  EXPECT_EQ(impasto_cobs_decode(zero_inside, 3, out, sizeof out), -1);
+  const uint8_t runs_past_end[] = {0x05, 0x11};
+  EXPECT_EQ(impasto_cobs_decode(runs_past_end, 2, out, sizeof out), -1);
+}
+
+TEST(Frame, RoundTripsAndResynchronisesAfterGarbage) {
+  uint8_t payload[3] = {0x00, 0x42, 0x00};
+  uint8_t buf[IMPASTO_MAX_ENCODED];
+  size_t n = impasto_frame_encode(9, 0x04, payload, 3, buf, sizeof buf);
+  ASSERT_GT(n, 0u);
+  EXPECT_EQ(buf[n - 1], 0x00);
+  for (size_t i = 0; i + 1 < n; ++i) EXPECT_NE(buf[i], 0x00) << i;
+  impasto_deframer d;
+  impasto_deframer_init(&d);
+  impasto_frame f;
+  // Garbage then the frame: the garbage costs one bad frame, the frame still arrives.
+  for (uint8_t b : {0x13, 0x37, 0x00}) impasto_deframer_push(&d, b, &f);
+  EXPECT_EQ(d.bad_frames, 1u);
+  impasto_deframe_result last = IMPASTO_DEFRAME_PENDING;
+  for (size_t i = 0; i < n; ++i) last = impasto_deframer_push(&d, buf[i], &f);
+  ASSERT_EQ(last, IMPASTO_DEFRAME_OK);
+  EXPECT_EQ(f.seq, 9);
+  EXPECT_EQ(f.msg_id, 0x04);
+  ASSERT_EQ(f.payload_len, 3);
+  EXPECT_EQ(0, std::memcmp(f.payload, payload, 3));
+}
+
+TEST(Frame, FlagsBadCrcTruncationAndOversize) {
+  uint8_t buf[IMPASTO_MAX_ENCODED];
+  size_t n = impasto_frame_encode(1, 0x02, nullptr, 0, buf, sizeof buf);
+  impasto_deframer d;
+  impasto_frame f;
+  auto feed = [&](const uint8_t* p, size_t len) {
+    impasto_deframe_result r = IMPASTO_DEFRAME_PENDING;
+    for (size_t i = 0; i < len; ++i) r = impasto_deframer_push(&d, p[i], &f);
+    return r;
+  };
+  impasto_deframer_init(&d);
+  uint8_t corrupt[IMPASTO_MAX_ENCODED];
+  std::memcpy(corrupt, buf, n);
+  corrupt[2] ^= 0x01;  // flips one bit of the msg id: CRC must catch it
+  EXPECT_EQ(feed(corrupt, n), IMPASTO_DEFRAME_BAD_CRC);
+  const uint8_t short_frame[] = {0x02, 0x01, 0x00};
+  EXPECT_EQ(feed(short_frame, 3), IMPASTO_DEFRAME_TOO_SHORT);
+  std::vector<uint8_t> huge(500, 0x55);
+  huge.push_back(0x00);
+  EXPECT_EQ(feed(huge.data(), huge.size()), IMPASTO_DEFRAME_TOO_LONG);
+  EXPECT_EQ(feed(buf, n), IMPASTO_DEFRAME_OK);  // and recovers at once
+  EXPECT_EQ(d.bad_frames, 3u);
+  EXPECT_EQ(d.good_frames, 1u);
+  uint8_t too_big[IMPASTO_MAX_PAYLOAD + 1] = {};
+  EXPECT_EQ(impasto_frame_encode(1, 2, too_big, sizeof too_big, buf, sizeof buf), 0u);
+}
+
+TEST(Schema, LayoutIsLittleEndianAndExactLength) {
+  impasto_msg_load_step m{3, 0x0102, 0x0304, 0x05060708u, 0x090A, 0};
+  uint8_t p[IMPASTO_MAX_PAYLOAD];
+  ASSERT_EQ(impasto_encode_load_step(&m, p, sizeof p), 11u);  // 1+2+2+4+2
+  const uint8_t want[] = {3, 0x02, 0x01, 0x04, 0x03, 0x08, 0x07, 0x06, 0x05, 0x0A, 0x09};
+  EXPECT_EQ(0, std::memcmp(p, want, sizeof want));
+  impasto_msg_load_step back;
+  EXPECT_TRUE(impasto_decode_load_step(p, 11, &back));
+  EXPECT_EQ(back.trigger_pulse_us, 0x05060708u);
+  EXPECT_FALSE(impasto_decode_load_step(p, 10, &back));  // truncated
+  EXPECT_FALSE(impasto_decode_load_step(p, 12, &back));  // oversized
+  EXPECT_EQ(impasto_msg_payload_size(IMPASTO_MSG_STEP_DONE), 2 + 1 + 2 + 4 * 3 + 2 + 1);
+  EXPECT_EQ(impasto_msg_payload_size(0x3A), -1);
+  EXPECT_STREQ(impasto_msg_name(IMPASTO_MSG_SHUTDOWN), "SHUTDOWN");
+  EXPECT_EQ(impasto_msg_name(0xEE), nullptr);
+  for (int id = 0; id < 256; ++id) {  // every payload fits a frame
+    EXPECT_LE(impasto_msg_payload_size(static_cast<uint8_t>(id)), int(IMPASTO_MAX_PAYLOAD));
+  }
+}
+
+TEST(Schema, HashCoversEveryFieldName) {
+  std::string text = impasto_schema_text();
+  EXPECT_NE(text.find("LOAD_STEP 0x05 H2M: u8 step_index index; u16 lamp_mask mask;"),
+            std::string::npos) << text;
+  EXPECT_NE(text.find("u32 trigger_pulse_us us;"), std::string::npos);
+  EXPECT_EQ(impasto_schema_hash(), impasto_fnv1a32(text.c_str()));
+  text[text.size() / 2] ^= 1;  // any edit changes the hash
+  EXPECT_NE(impasto_schema_hash(), impasto_fnv1a32(text.c_str()));
+}
+
+}  // namespace
