@@ -6,7 +6,8 @@
 set(IMPASTO_FW_CORE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/core/core.c
   ${CMAKE_CURRENT_SOURCE_DIR}/core/link.c
-  ${CMAKE_CURRENT_SOURCE_DIR}/core/sequencer.c)
+  ${CMAKE_CURRENT_SOURCE_DIR}/core/sequencer.c
+  CACHE INTERNAL "firmware core sources, also compiled by the fuzzer")
 
 add_library(impasto_fw_core STATIC ${IMPASTO_FW_CORE_SOURCES})
 target_include_directories(impasto_fw_core PUBLIC ${CMAKE_SOURCE_DIR})

@@ -29,8 +29,9 @@ def _mirrored_encode(linear):
     return np.sign(linear) * colour.models.eotf_inverse_sRGB(np.abs(linear))
 
 
-def _colorchecker(t, illuminant_name):
-    cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"].copy().align(SHAPE)
+def _colorchecker(t, illuminant_name, observer="CIE 1931 2 Degree Standard Observer",
+                  tag="2deg"):
+    cmfs = colour.MSDS_CMFS[observer].copy().align(SHAPE)
     illuminant = colour.SDS_ILLUMINANTS[illuminant_name].copy().align(SHAPE)
     ones = colour.sd_ones(SHAPE)
     white = colour.sd_to_XYZ(ones, cmfs, illuminant, method="Integration") / 100
@@ -52,7 +53,7 @@ def _colorchecker(t, illuminant_name):
                                    chromatic_adaptation_transform=None)
         rows.append([name, *xyz, *lab, *linear, *_mirrored_encode(linear)])
     comment = [
-        f"ColorChecker N Ohta under CIE {illuminant_name}, CIE 1931 2 deg, 400-700 nm / 5 nm.",
+        f"ColorChecker N Ohta under CIE {illuminant_name}, {observer}, 400-700 nm / 5 nm.",
         "shape = colour.SpectralShape(400, 700, 5); cmfs, illuminant, sd each .copy().align(shape)",
         "XYZ = colour.sd_to_XYZ(sd, cmfs, illuminant, method='Integration') / 100",
         "white = same for colour.sd_ones(shape); Lab = colour.XYZ_to_Lab(XYZ, XYZ_to_xy(white))",
@@ -66,8 +67,8 @@ def _colorchecker(t, illuminant_name):
     lines.append("name,X,Y,Z,L,a,b,R_lin,G_lin,B_lin,R_srgb,G_srgb,B_srgb")
     for r in rows:
         lines.append(",".join([r[0], *[t.fmt(v) for v in r[1:]]]))
-    t.write_table(f"golden/colorchecker_{illuminant_name}_2deg.csv", "\n".join(lines) + "\n",
-                  f"ColorChecker golden values under {illuminant_name}",
+    t.write_table(f"golden/colorchecker_{illuminant_name}_{tag}.csv", "\n".join(lines) + "\n",
+                  f"ColorChecker golden values under {illuminant_name}, {observer}",
                   "computed by " + t.COLOUR_SOURCE.format("ColorChecker N Ohta", "see header"),
                   "XYZ (white Y = 1), CIELAB, linear and encoded sRGB", "400-700 nm / 5 nm",
                   t.COLOUR_LICENCE)
@@ -75,7 +76,7 @@ def _colorchecker(t, illuminant_name):
 
 def _sprague(t, start, end):
     # A 10 nm table (the ColorChecker subsampled) and colour's Sprague (1880) interpolation of
-    # it at the canonical wavelengths (CIE 167:2005 §5 boundary extension included).
+    # it at the canonical wavelengths (CIE 167:2005 boundary extension included).
     cc = colour.SDS_COLOURCHECKERS["ColorChecker N Ohta"]
     names = list(cc.keys())
     wl10 = np.arange(start, end + 1, 10.0)
@@ -196,6 +197,7 @@ def _sharma(t):
 def export(t):
     _colorchecker(t, "D65")
     _colorchecker(t, "A")
+    _colorchecker(t, "D65", "CIE 1964 10 Degree Standard Observer", "10deg")
     _sprague(t, 380.0, 730.0)
     _sprague(t, 400.0, 720.0)
     _matrices(t)

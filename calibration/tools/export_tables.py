@@ -33,8 +33,8 @@ DATA = ROOT / "calibration" / "data"
 VENV = TOOLS / ".venv"
 
 COLOUR_SOURCE = "colour-science 0.4.7 (BSD-3-Clause), dataset '{}'; {}"
-COLOUR_LICENCE = ("BSD-3-Clause (colour-science packaging); the CIE data themselves are "
-                  "published by the CIE and freely usable with citation")
+COLOUR_LICENCE = ("data published by its source (cite it, see 'source'); packaged by "
+                  "colour-science under BSD-3-Clause")
 CIE_15 = "CIE 15:2004 Colorimetry, 3rd ed. (ISBN 978-3-901906-33-6)"
 
 

@@ -60,7 +60,7 @@ TEST(Geometry, SphereCentreFromExactPerspectiveOutline) {
 TEST(Geometry, IntersectRaysRecoversPointAndRefusesParallelRays) {
   const Eigen::Vector3d lamp(400.0, 300.0, 600.0);
   std::vector<Ray> rays;
-  for (const Eigen::Vector3d o : {Eigen::Vector3d(-150, -100, 10), Eigen::Vector3d(150, -100, 10),
+  for (const Eigen::Vector3d& o : {Eigen::Vector3d(-150, -100, 10), Eigen::Vector3d(150, -100, 10),
                                   Eigen::Vector3d(0, 100, 10)}) {
     rays.push_back({o, (lamp - o).normalized()});
   }

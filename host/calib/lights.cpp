@@ -1,5 +1,6 @@
 #include "calib/lights.h"
 
+#include <algorithm>
 #include <map>
 
 #include <Eigen/Geometry>
@@ -55,7 +56,10 @@ Result<LightCalibration> CalibrateLights(const std::vector<LightFrame>& frames,
   LightCalibration cal;
   cal.camera = opt.camera;
   cal.sphere_diameter_mm = opt.sphere_diameter_mm;
-  std::map<std::string, size_t> lamp_index;
+  // Spheres per placement, found on the per-pixel maximum over the placement's frames.
+  std::map<std::string, std::vector<SphereOutline>> outlines;
+  std::map<std::string, imaging::ImageF> brightest;
+  std::map<std::string, std::string> first_file;
   for (const LightFrame& f : frames) {
     if (f.luminance.width() != opt.camera.width_px || f.luminance.height() != opt.camera.height_px) {
       return MakeError(ErrorCode::kInvalidArgument,
@@ -64,8 +68,29 @@ Result<LightCalibration> CalibrateLights(const std::vector<LightFrame>& frames,
                            std::to_string(opt.camera.height_px),
                        f.file);
     }
-    IMPASTO_ASSIGN_OR_RETURN(auto spheres,
-                             DetectSpheres(f.luminance, !opt.camera.orthographic(), opt.detect, f.file));
+    auto [it, fresh] = brightest.try_emplace(f.placement, f.luminance);
+    if (fresh) {
+      first_file[f.placement] = f.file;
+      continue;
+    }
+    for (size_t i = 0; i < f.luminance.sample_count(); ++i) {
+      it->second.data()[i] = std::max(it->second.data()[i], f.luminance.data()[i]);
+    }
+  }
+  for (const auto& [placement, im] : brightest) {
+    // A failure here names the placement's first frame; with one frame, that frame.
+    const bool single = std::count_if(frames.begin(), frames.end(), [&](const LightFrame& f) {
+                          return f.placement == placement;
+                        }) == 1;
+    const std::string where = single ? first_file[placement]
+                                     : "the brightest-of image of the frames" +
+                                           (placement.empty() ? std::string() : " @" + placement);
+    IMPASTO_ASSIGN_OR_RETURN(outlines[placement],
+                             DetectSpheres(im, !opt.camera.orthographic(), opt.detect, where));
+  }
+  std::map<std::string, size_t> lamp_index;
+  for (const LightFrame& f : frames) {
+    const auto& spheres = outlines[f.placement];
     auto [it, inserted] = lamp_index.try_emplace(f.lamp, cal.lamps.size());
     if (inserted) {
       cal.lamps.push_back(LampCalibration{});

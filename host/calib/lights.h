@@ -26,6 +26,10 @@ struct LightFrame {
   std::string file;   // as found in the directory (names errors)
   std::string lamp;   // lamp the frame belongs to
   imaging::ImageF luminance;  // Luminance(), 1 = white level
+  // Where the spheres stood: frames with the same placement share the spheres' outlines,
+  // which are found once on the brightest-of image over those frames (each lamp's cast
+  // shadows and highlights move, the spheres do not).  "" = the only placement.
+  std::string placement;
 };
 
 struct LightsOptions {
@@ -34,8 +38,9 @@ struct LightsOptions {
   double sphere_base_z_mm = 0.0;     // orthographic only: the plane the spheres rest on
   SphereDetectOptions detect;
   // Fit a position only when the rays spread at least this much; a lamp far away (rays
-  // nearly parallel) is reported as a direction only.
-  double min_ray_angle_deg = 1.0;
+  // nearly parallel) is reported as a direction only.  3° is about 6 times the direction
+  // noise of a sphere 40 px across, and a lamp 7 m away from spheres 0.36 m apart.
+  double min_ray_angle_deg = 3.0;
 };
 
 struct SphereSample {
@@ -71,8 +76,11 @@ Result<LightCalibration> CalibrateLights(const std::vector<LightFrame>& frames,
                                          const LightsOptions& options);
 
 // Reads every image in `dir` (png, tif, tiff, jpg, jpeg, exr; sorted by name).  The lamp is the
-// file's stem up to an '@' (TOP.png; or AZ045@1.png, AZ045@2.png for one sphere moved between
-// shots of the same lamp); files whose stem starts with "dark" are skipped.  Images are
+// file's stem up to an '@', the placement what follows it (TOP.png; or TOP@1.png, AZ045@1.png,
+// TOP@2.png, AZ045@2.png for spheres moved between two rounds of the lamps); files whose stem
+// starts with "dark" are skipped.  A directory holding a stack manifest (manifest.json, as
+// `impasto simulate --scene sphere` writes) is read as a stack instead: its lamp names, and
+// its pixel pitch and camera distance where `camera` has none.  Images are
 // converted to luminance with `white_level` = 1.  Also fills options->camera's image size.
 Result<std::vector<LightFrame>> ReadLightFrames(const std::filesystem::path& dir,
                                                 double white_level, CameraModel* camera);

@@ -8,6 +8,7 @@
 #include "calib/lights.h"
 #include "common/atomic_file.h"
 #include "imaging/image_io.h"
+#include "imaging/stack_io.h"
 
 namespace impasto::calib {
 
@@ -44,6 +45,24 @@ Result<std::vector<LightFrame>> ReadLightFrames(const fs::path& dir, double whit
   if (!fs::is_directory(dir, ec)) {
     return MakeError(ErrorCode::kNotFound, "not a directory", dir.string());
   }
+  if (fs::exists(dir / "manifest.json", ec)) {
+    imaging::StackReadOptions ro;
+    ro.load_white = false;
+    ro.load_dark = false;
+    IMPASTO_ASSIGN_OR_RETURN(imaging::Stack stack, imaging::ReadManifestStack(dir, ro));
+    std::vector<LightFrame> frames;
+    for (const imaging::Frame& fr : stack.frames) {
+      LightFrame f;
+      f.file = fr.file;
+      f.lamp = fr.lamp.name.empty() ? fs::path(fr.file).stem().string() : fr.lamp.name;
+      f.luminance = Luminance(fr.image, stack.white_level);
+      frames.push_back(std::move(f));
+    }
+    if (camera->width_px == 0) camera->width_px = stack.width(), camera->height_px = stack.height();
+    if (camera->pixel_pitch_mm <= 0.0) camera->pixel_pitch_mm = stack.pixel_pitch_mm;
+    if (camera->camera_distance_mm <= 0.0) camera->camera_distance_mm = stack.camera_distance_mm;
+    return frames;
+  }
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     if (e.is_regular_file() && IsImageFile(e.path()) && e.path().stem().string().rfind("dark", 0) != 0) {
@@ -64,7 +83,9 @@ Result<std::vector<LightFrame>> ReadLightFrames(const fs::path& dir, double whit
     const std::string stem = p.stem().string();
     LightFrame f;
     f.file = p.filename().string();
-    f.lamp = stem.substr(0, stem.find('@'));
+    const size_t at = stem.find('@');
+    f.lamp = stem.substr(0, at);
+    f.placement = at == std::string::npos ? "" : stem.substr(at + 1);
     f.luminance = Luminance(img, white_level);
     if (camera->width_px == 0) {
       camera->width_px = img.width();
@@ -116,7 +137,7 @@ Status WriteLightsJson(const LightCalibration& cal, const fs::path& path) {
   return WriteFileAtomically(path, j.dump(2) + "\n");
 }
 
-Result<LightCalibration> ReadLightsJson(const fs::path& path) {
+static Result<LightCalibration> ReadLightsJsonImpl(const fs::path& path) {
   std::ifstream in(path);
   if (!in) return MakeError(ErrorCode::kNotFound, "cannot open the light file", path.string());
   std::stringstream ss;
@@ -166,6 +187,14 @@ Result<LightCalibration> ReadLightsJson(const fs::path& path) {
     cal.lamps.push_back(std::move(l));
   }
   return cal;
+}
+
+Result<LightCalibration> ReadLightsJson(const fs::path& path) {
+  try {  // wrong JSON types throw inside nlohmann's accessors: bad input, reported as such
+    return ReadLightsJsonImpl(path);
+  } catch (const nlohmann::json::exception& e) {
+    return MakeError(ErrorCode::kParse, std::string("malformed light file: ") + e.what(), path.string());
+  }
 }
 
 }  // namespace impasto::calib

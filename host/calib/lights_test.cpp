@@ -98,22 +98,27 @@ TEST(CalibrateLights, DistantLampsOrthographicGiveDirectionsOnly) {
   }
 }
 
-// One sphere moved between two shots of the same lamp (AZ0@1, AZ0@2) fits a position too.
-TEST(CalibrateLights, OneSphereMovedBetweenShotsFitsPosition) {
+// One sphere moved between rounds of the lamps (TOP@k, AZ0@k for k = 1..3) fits AZ0's
+// position too (1 % of its distance); each round's outline comes from its own frames.
+TEST(CalibrateLights, OneSphereMovedBetweenRoundsFitsPosition) {
   LightsOptions opt;
   opt.camera = BoothCamera(1500.0);
   opt.sphere_diameter_mm = 2 * kRadiusMm;
-  const Eigen::Vector3d lamp(495.0, 0.0, 495.0);
+  const Eigen::Vector3d lamp(495.0, 0.0, 495.0), top(0.0, 150.0, 1100.0);
   std::vector<LightFrame> frames;
-  int shot = 0;
-  for (const Eigen::Vector3d c : {Eigen::Vector3d(-150, -100, kRadiusMm), Eigen::Vector3d(150, 100, kRadiusMm),
-                                  Eigen::Vector3d(-150, 100, kRadiusMm)}) {
-    frames.push_back({"AZ0@" + std::to_string(++shot) + ".png", "AZ0",
-                      RenderSphereFrame(opt.camera, {{c, kRadiusMm}}, {RenderLamp{lamp}})});
+  int round = 0;
+  for (const Eigen::Vector3d& c : {Eigen::Vector3d(-150, -100, kRadiusMm), Eigen::Vector3d(150, 100, kRadiusMm),
+                                   Eigen::Vector3d(-150, 100, kRadiusMm)}) {
+    const std::string k = std::to_string(++round);
+    frames.push_back({"AZ0@" + k + ".png", "AZ0",
+                      RenderSphereFrame(opt.camera, {{c, kRadiusMm}}, {RenderLamp{lamp}}), k});
+    frames.push_back({"TOP@" + k + ".png", "TOP",
+                      RenderSphereFrame(opt.camera, {{c, kRadiusMm}}, {RenderLamp{top}}), k});
   }
   auto cal = CalibrateLights(frames, opt);
   ASSERT_TRUE(cal.ok()) << cal.error().ToString();
-  ASSERT_EQ(cal->lamps.size(), 1u);
+  ASSERT_EQ(cal->lamps.size(), 2u);
+  ASSERT_EQ(cal->lamps[0].samples.size(), 3u);
   ASSERT_TRUE(cal->lamps[0].position_mm.has_value());
   EXPECT_LT((*cal->lamps[0].position_mm - lamp).norm(), 0.01 * lamp.norm());  // 1 %
 }
@@ -136,7 +141,8 @@ TEST(CalibrateLights, TwoHighlightsNamesTheFrame) {
   opt.camera = BoothCamera(1500.0);
   auto two = RenderSphereFrame(opt.camera, FourSpheres(),
                                {RenderLamp{{495, 0, 495}}, RenderLamp{{-495, 0, 495}}});
-  auto cal = CalibrateLights({{"AZ000.png", "AZ000", two}}, opt);
+  auto top = RenderSphereFrame(opt.camera, FourSpheres(), {RenderLamp{{0, 150, 1100}}});
+  auto cal = CalibrateLights({{"AZ000.png", "AZ000", two}, {"TOP.png", "TOP", top}}, opt);
   ASSERT_FALSE(cal.ok());
   EXPECT_NE(cal.error().message.find("two highlights"), std::string::npos);
   EXPECT_NE(cal.error().where.find("AZ000.png"), std::string::npos) << cal.error().ToString();
@@ -147,7 +153,8 @@ TEST(CalibrateLights, NoHighlightNamesTheFrame) {
   LightsOptions opt;
   opt.camera = BoothCamera(1500.0);
   auto dark = RenderSphereFrame(opt.camera, FourSpheres(), {});
-  auto cal = CalibrateLights({{"TOP.png", "TOP", dark}}, opt);
+  auto lit = RenderSphereFrame(opt.camera, FourSpheres(), {RenderLamp{{495, 0, 495}}});
+  auto cal = CalibrateLights({{"AZ000.png", "AZ000", lit}, {"TOP.png", "TOP", dark}}, opt);
   ASSERT_FALSE(cal.ok());
   EXPECT_NE(cal.error().where.find("TOP.png (sphere 1)"), std::string::npos) << cal.error().ToString();
 }

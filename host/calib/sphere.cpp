@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include <Eigen/Dense>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -106,32 +107,59 @@ double OutlineResidual(const SphereOutline& o, const Eigen::Vector2d& p) {
   return rho - edge;
 }
 
-// Sub-pixel edge points: along rays from outside inward, where the luminance first falls
-// through the midpoint between the background and the disc (for an edge blurred by the
-// pixel's box filter the half-level crossing is the edge).  Rays where the highlight touches
-// the rim find no clean crossing or an outlying one, and are dropped by the caller.
-std::vector<Eigen::Vector2d> EdgePoints(const ImageF& im, const Eigen::Vector2d& c, double r) {
-  const double inside = RingMedian(im, c.x(), c.y(), 0.0, 0.7 * r);
-  const double outside = RingMedian(im, c.x(), c.y(), 1.2 * r + 2.0, 1.4 * r + 4.0);
+// Sub-pixel edge points of the silhouette, searched along rays from r_out inward to r_in.
+// A mirror sphere resting on a lit card shows the card in its outer ring (normals tilted past
+// 45° reflect downward), dimmed by the mirror's reflectance, and the dark booth inside: so
+// the silhouette is the OUTERMOST strong drop, not the dark disc's edge.  Each ray's drop is
+// located coarsely as the outermost peak of the inward difference reaching 30 % of the ray's
+// largest, then refined as the crossing of the midpoint between the levels 1.5 px either
+// side (for an edge blurred by the pixel's box filter the half-level crossing of the local
+// step is the edge, whatever the step's height).  Rays without a clean drop are skipped.
+std::vector<Eigen::Vector2d> EdgePoints(const ImageF& im, const Eigen::Vector2d& c, double r_in,
+                                        double r_out) {
   std::vector<Eigen::Vector2d> pts;
-  if (!(outside - inside > 0.02)) return pts;
-  const double mid = 0.5 * (inside + outside);
-  const int n = std::max(90, static_cast<int>(std::ceil(2.0 * M_PI * r)));
-  const double step = 0.1;
+  const int n = std::max(90, static_cast<int>(std::ceil(2.0 * M_PI * r_out)));
+  constexpr double kStep = 0.25;
+  const int samples = static_cast<int>((r_out - r_in) / kStep) + 1;
+  if (samples < 12) return pts;
+  std::vector<double> prof(static_cast<size_t>(samples)), diff(static_cast<size_t>(samples), 0.0);
   for (int k = 0; k < n; ++k) {
     const double t = 2.0 * M_PI * k / n;
     const Eigen::Vector2d dir(std::cos(t), std::sin(t));
-    double prev_rho = r + 3.0;
-    Eigen::Vector2d q = c + prev_rho * dir;
-    if (q.x() < 0 || q.y() < 0 || q.x() >= im.width() - 1 || q.y() >= im.height() - 1) continue;
-    double prev = Bilinear(im, q.x(), q.y());
-    if (prev < mid) continue;
-    for (double rho = prev_rho - step; rho > r - 3.0; rho -= step) {
-      q = c + rho * dir;
-      const double v = Bilinear(im, q.x(), q.y());
+    const Eigen::Vector2d far = c + (r_out + 2.0) * dir;
+    if (far.x() < 0 || far.y() < 0 || far.x() >= im.width() - 1 || far.y() >= im.height() - 1) continue;
+    if (r_in < 0.0) continue;
+    auto at = [&](double rho) {
+      const Eigen::Vector2d q = c + rho * dir;
+      return Bilinear(im, q.x(), q.y());
+    };
+    for (int i = 0; i < samples; ++i) prof[static_cast<size_t>(i)] = at(r_out - i * kStep);
+    double best = 0.0;
+    for (int i = 2; i + 2 < samples; ++i) {  // drop over ±0.5 px, inward positive
+      diff[static_cast<size_t>(i)] = prof[static_cast<size_t>(i - 2)] - prof[static_cast<size_t>(i + 2)];
+      best = std::max(best, diff[static_cast<size_t>(i)]);
+    }
+    // "Strong" is measured against the background level at the ray's outer end, not the
+    // ray's largest drop: a highlight inside the disc drops far more than the card-to-ring
+    // step (the card dimmed by a mirror of reflectance ≈ 0.6 drops by ≈ 0.4 of its level).
+    const double strong = std::max(0.02, 0.15 * prof[0]);
+    if (!(best > strong)) continue;
+    int peak = -1;
+    for (int i = 3; i + 3 < samples && peak < 0; ++i) {
+      const double d = diff[static_cast<size_t>(i)];
+      if (d >= strong && d >= diff[static_cast<size_t>(i - 1)] && d >= diff[static_cast<size_t>(i + 1)]) peak = i;
+    }
+    if (peak < 0) continue;
+    const double rho0 = r_out - peak * kStep;
+    const double outside = at(rho0 + 1.5), inside = at(rho0 - 1.5);
+    if (!(outside - inside > 0.5 * strong)) continue;
+    const double mid = 0.5 * (outside + inside);
+    double prev_rho = rho0 + 1.5, prev = outside;
+    for (double rho = prev_rho - 0.05; rho >= rho0 - 1.5; rho -= 0.05) {
+      const double v = at(rho);
       if (v < mid) {
         const double f = (prev - mid) / (prev - v);
-        pts.push_back(c + (prev_rho - f * step) * dir);
+        pts.push_back(c + (prev_rho - f * 0.05) * dir);
         break;
       }
       prev = v;
@@ -224,7 +252,11 @@ Result<std::vector<SphereOutline>> DetectSpheres(const ImageF& im, bool fit_elli
     o.semi_major_px = o.semi_minor_px = cr;
     bool ok = true;
     for (int round = 0; round < 2 && ok; ++round) {
-      auto pts = EdgePoints(im, o.centre_px, o.radius_px());
+      // First round: the blob may be the dark inner disc only (radius ≈ 0.7 R), so search
+      // out to 1.6 times it; second round: around the fitted silhouette.
+      const double r0 = o.radius_px();
+      auto pts = round == 0 ? EdgePoints(im, o.centre_px, 0.5 * r0, 1.6 * r0 + 3.0)
+                            : EdgePoints(im, o.centre_px, 0.8 * r0, 1.15 * r0 + 3.0);
       if (pts.size() < 24) {
         ok = false;
         break;
@@ -254,9 +286,12 @@ Result<Highlight> FindHighlight(const ImageF& im, const SphereOutline& sphere,
                                 const SphereDetectOptions& options, const std::string& frame,
                                 int sphere_index) {
   const std::string where = frame + " (sphere " + std::to_string(sphere_index + 1) + ")";
-  const double r = 0.95 * sphere.radius_px();
+  // Lamps are above the canvas, so their images lie where the normal tilts less than 45°
+  // from the view (ρ < R sin 45° ≈ 0.71 R, a little more in perspective): searching within
+  // 0.75 R keeps out most of the outer ring, which shows the lit card.
+  const double r = 0.75 * sphere.radius_px();
   const Eigen::Vector2d c = sphere.centre_px;
-  const double disc = RingMedian(im, c.x(), c.y(), 0.0, r);
+  const double disc = RingMedian(im, c.x(), c.y(), 0.0, 0.6 * sphere.radius_px());
   const double outside = RingMedian(im, c.x(), c.y(), 1.2 * sphere.radius_px() + 2.0,
                                     1.4 * sphere.radius_px() + 4.0);
   const int x0 = std::max(0, static_cast<int>(c.x() - r)), x1 = std::min(im.width() - 1, static_cast<int>(c.x() + r) + 1);
@@ -268,13 +303,16 @@ Result<Highlight> FindHighlight(const ImageF& im, const SphereOutline& sphere,
     }
   }
   const double excess = peak - disc;
-  if (!(excess > options.min_highlight_contrast * std::max(outside - disc, 0.02))) {
+  // A lamp seen in the mirror outshines the card it lights; the mirror's outer ring shows that
+  // card dimmed by the mirror's reflectance, so nothing at or below the card's level counts.
+  if (!(excess > options.min_highlight_contrast * std::max(outside - disc, 0.02)) ||
+      !(peak > outside)) {
     return MakeError(ErrorCode::kNotFound,
                      "no highlight on the sphere: is the lamp on, and is the sphere a mirror?",
                      where);
   }
   // Blobs above half the peak excess, merged when within a pixel of each other.
-  const double half = disc + 0.5 * excess;
+  const double half = std::max(disc + 0.5 * excess, outside);
   cv::Mat mask = cv::Mat::zeros(y1 - y0 + 1, x1 - x0 + 1, CV_8U);
   for (int y = y0; y <= y1; ++y) {
     for (int x = x0; x <= x1; ++x) {
@@ -310,17 +348,19 @@ Result<Highlight> FindHighlight(const ImageF& im, const SphereOutline& sphere,
       return MakeError(ErrorCode::kInvalidArgument, msg, where);
     }
   }
-  // Weighted centroid of the main blob: weights are the luminance above 10 % of the excess,
-  // inside the blob's box grown by 3 px (so the blob's skirt counts, other blobs do not).
+  // Weighted centroid of the main blob: weights are the luminance above the disc's own level
+  // (not above a threshold: cutting at a floor pulls the centroid of a spot a few pixels wide
+  // toward its brightest pixel, the "pixel locking" of thresholded centroids), inside the
+  // blob's box grown by 2 px so its skirt counts and other parts of the disc do not.
   int main_label = 1;
   for (int k = 2; k <= n; ++k) {
     if (stats.at<int>(k, cv::CC_STAT_AREA) > stats.at<int>(main_label, cv::CC_STAT_AREA)) main_label = k;
   }
-  const int bx0 = std::max(x0, x0 + stats.at<int>(main_label, cv::CC_STAT_LEFT) - 3);
-  const int by0 = std::max(y0, y0 + stats.at<int>(main_label, cv::CC_STAT_TOP) - 3);
-  const int bx1 = std::min(x1, bx0 + stats.at<int>(main_label, cv::CC_STAT_WIDTH) + 6);
-  const int by1 = std::min(y1, by0 + stats.at<int>(main_label, cv::CC_STAT_HEIGHT) + 6);
-  const double floor = disc + 0.1 * excess;
+  const int bx0 = std::max(x0, x0 + stats.at<int>(main_label, cv::CC_STAT_LEFT) - 2);
+  const int by0 = std::max(y0, y0 + stats.at<int>(main_label, cv::CC_STAT_TOP) - 2);
+  const int bx1 = std::min(x1, bx0 + stats.at<int>(main_label, cv::CC_STAT_WIDTH) + 4);
+  const int by1 = std::min(y1, by0 + stats.at<int>(main_label, cv::CC_STAT_HEIGHT) + 4);
+  const double floor = disc;
   double sw = 0.0, sx = 0.0, sy = 0.0;
   Highlight h;
   for (int y = by0; y <= by1; ++y) {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "calib/geometry.h"
 #include "imaging/image.h"
@@ -22,27 +23,41 @@ struct RenderSphere {
 struct RenderLamp {
   Eigen::Vector3d position_mm;  // or a direction when distant
   bool distant = false;
-  double sigma_deg = 1.5;       // angular radius of the lamp's image (Gaussian sigma)
+  double sigma_deg = 2.0;       // angular radius of the lamp's image (Gaussian sigma)
   double peak = 1.5;            // highlight excess; the sensor clips at 1
 };
 
-// Luminance frame, 1 = white level.  Each pixel is the mean of ss×ss sub-samples (a box
-// filter, as a sensor pixel integrates), then clipped at 1.
+// Luminance frame, 1 = white level.  The card (z = 0) reads `background` where every lamp
+// reaches it (a fraction of it where spheres shadow some lamps); a sphere is a mirror of
+// reflectance `mirror` showing the lamps, the card (reflected rays going down) or the dark
+// booth (`environment`).  Each pixel is the mean of ss×ss sub-samples (a box filter, as a
+// sensor pixel integrates), then clipped at 1.
 inline imaging::ImageF RenderSphereFrame(const CameraModel& cam,
                                          const std::vector<RenderSphere>& spheres,
                                          const std::vector<RenderLamp>& lamps,
                                          double background = 0.6, double environment = 0.04,
-                                         int ss = 4) {
+                                         int ss = 4, double mirror = 0.6) {
+  auto card = [&](const Eigen::Vector3d& p) {
+    if (lamps.empty()) return background;
+    int lit = 0;
+    for (const RenderLamp& l : lamps) {
+      const Eigen::Vector3d to = l.distant ? l.position_mm.normalized() : (l.position_mm - p).normalized();
+      bool blocked = false;
+      for (const RenderSphere& s : spheres) blocked |= IntersectSphere(Ray{p, to}, s.centre_mm, s.radius_mm).has_value();
+      lit += !blocked;
+    }
+    return background * lit / static_cast<double>(lamps.size());
+  };
   imaging::ImageF im(cam.width_px, cam.height_px, 1, static_cast<float>(background));
   for (const RenderSphere& s : spheres) {
     const Eigen::Vector2d c = Project(cam, s.centre_mm);
     const double depth = cam.orthographic() ? 1.0 : cam.camera_distance_mm - s.centre_mm.z();
     const double r_px = cam.orthographic() ? s.radius_mm / cam.pixel_pitch_mm
                                            : s.radius_mm * cam.focal_px() / depth;
-    const int x0 = std::max(0, static_cast<int>(c.x() - 1.2 * r_px - 3));
-    const int x1 = std::min(cam.width_px - 1, static_cast<int>(c.x() + 1.2 * r_px + 3));
-    const int y0 = std::max(0, static_cast<int>(c.y() - 1.2 * r_px - 3));
-    const int y1 = std::min(cam.height_px - 1, static_cast<int>(c.y() + 1.2 * r_px + 3));
+    const int x0 = std::max(0, static_cast<int>(c.x() - 3.5 * r_px - 3));
+    const int x1 = std::min(cam.width_px - 1, static_cast<int>(c.x() + 3.5 * r_px + 3));
+    const int y0 = std::max(0, static_cast<int>(c.y() - 3.5 * r_px - 3));
+    const int y1 = std::min(cam.height_px - 1, static_cast<int>(c.y() + 3.5 * r_px + 3));
     for (int y = y0; y <= y1; ++y) {
       for (int x = x0; x <= x1; ++x) {
         double sum = 0.0;
@@ -52,13 +67,15 @@ inline imaging::ImageF RenderSphereFrame(const CameraModel& cam,
             const Ray ray = PixelRay(cam, px);
             auto hit = IntersectSphere(ray, s.centre_mm, s.radius_mm);
             if (!hit) {
-              sum += background;
+              const double t = -ray.origin.z() / ray.direction.z();
+              sum += card(ray.origin + t * ray.direction);
               continue;
             }
             const Eigen::Vector3d n = (*hit - s.centre_mm) / s.radius_mm;
             const Eigen::Vector3d v = -ray.direction;
             const Eigen::Vector3d refl = 2.0 * n.dot(v) * n - v;
             double value = environment;
+            if (refl.z() < 0.0) value = mirror * card(*hit - hit->z() / refl.z() * refl);
             for (const RenderLamp& l : lamps) {
               const Eigen::Vector3d to =
                   l.distant ? l.position_mm.normalized() : (l.position_mm - *hit).normalized();

@@ -179,5 +179,25 @@ TEST(BasisTest, BasisFileRoundTripsBitExactAndDetectsEdits) {
   std::filesystem::remove_all(dir);
 }
 
+TEST(BasisTest, CommittedDefaultBasisFileMatchesTheBuiltBasis) {
+  auto built = DefaultBasis();
+  ASSERT_TRUE(built.ok()) << built.error().ToString();
+  auto file = LoadBasisCsv(DefaultBasisPath());
+  ASSERT_TRUE(file.ok()) << file.error().ToString()
+                         << " (regenerate: impasto basis --out calibration/basis/default_basis.csv)";
+  for (int c = 0; c < 3; ++c) {
+    for (int l = 0; l < kN; ++l) {
+      // 1e-12: the same SVD up to round-off across compilers/BLAS; a stale file differs by
+      // far more.
+      EXPECT_NEAR(file->functions[static_cast<size_t>(c)][l],
+                  built->functions[static_cast<size_t>(c)][l], 1e-12);
+    }
+  }
+  // The simulator reads it as an ordinary spectral table (layout 1, sidecar checked).
+  auto table = spectral::LoadSpectralTable(DefaultBasisPath());
+  ASSERT_TRUE(table.ok()) << table.error().ToString();
+  EXPECT_EQ(table->size(), 3u);
+}
+
 }  // namespace
 }  // namespace impasto::estimator

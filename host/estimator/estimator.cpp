@@ -34,6 +34,7 @@ Status ValidateOptions(const EstimatorOptions& o) {
   if (o.min_kept < 3) return MakeError(ErrorCode::kInvalidArgument, "must be ≥ 3 (a normal has 3 unknowns)", "options.min_kept");
   if (!(o.max_sqrt_cond > 1.0)) return MakeError(ErrorCode::kInvalidArgument, "must be > 1", "options.max_sqrt_cond");
   if (!(o.outlier_fraction > 0.0)) return MakeError(ErrorCode::kInvalidArgument, "must be > 0", "options.outlier_fraction");
+  if (!(o.highlight_fraction > 0.0)) return MakeError(ErrorCode::kInvalidArgument, "must be > 0", "options.highlight_fraction");
   if (!(o.saturation_fraction > 0.0 && o.saturation_fraction <= 1.0))
     return MakeError(ErrorCode::kInvalidArgument, "must be in (0, 1]", "options.saturation_fraction");
   if (o.specular_max_pixels < 1024) return MakeError(ErrorCode::kInvalidArgument, "must be ≥ 1024", "options.specular_max_pixels");

@@ -29,9 +29,15 @@ void ReportBuilder::SetSetup(const FlatFieldSetup& s, const imaging::Stack& stac
   modelled["flat_field"] = s.whites.empty()
       ? "no white board: each frame divided by its lamp's rgb_intensity"
       : "white board under every lamp, eq. (6): I' = (I - D) / ((W - D) / cos theta_W) x rho_W";
-  modelled["light_geometry"] = s.near_lights
-      ? "near point sources: direction and 1/r^2 per 32x32 tile from lamp positions and pixel pitch"
-      : "distant lamps: one direction per lamp";
+  if (s.near_lights) {
+    modelled["light_geometry"] = {
+        {"model", "near point sources: direction (and 1/r^2 without a board) per tile from lamp "
+                  "positions and pixel pitch"},
+        {"tile_px", s.tile_px},
+        {"max_direction_error_deg", s.tile_direction_error_deg}};
+  } else {
+    modelled["light_geometry"] = {{"model", "distant lamps: one direction per lamp"}};
+  }
   // Ambient: the dark frame is the only witness.  Light in it is removed by the dark
   // subtraction of eq. (3) from frames and board alike, so no ambient term is fitted.
   if (s.dark) {
@@ -63,6 +69,7 @@ void ReportBuilder::SetCounts(const PassCounts& c, const SelectionParams& p) {
   sel["min_kept"] = p.min_kept;
   sel["max_sqrt_cond"] = p.max_sqrt_cond;
   sel["outlier_fraction"] = p.outlier_fraction;
+  sel["highlight_fraction"] = p.highlight_fraction;
   sel["intensity"] = p.use_luminance ? "luminance (mean of R, G, B)" : "G channel (paper)";
   sel["reflectance_average"] = p.paper_average ? "mean of I'/cos theta (eq. 6 as published)"
                                                : "least squares of I' = rho' cos theta";

@@ -6,6 +6,7 @@
 // rgb_intensity instead, and for a near lamp the 1/r² falloff is undone from its position.
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -138,10 +139,12 @@ Result<FlatFieldSetup> FlatFieldSetup::Create(const imaging::Stack& stack,
   s.black_level = static_cast<float>(stack.black_level);
   s.white_reflectance = static_cast<float>(stack.white_reflectance);
   s.saturation_code = static_cast<float>(options.saturation_fraction * stack.white_level);
+  // Noise floor: 5 σ of (I − D), the difference of two frames with read noise σ each (the
+  // dark frame's noise is common to all lamps of a pixel, so it must be inside the floor).
   const double range = stack.white_level - stack.black_level;
   s.noise_floor_codes = static_cast<float>(
       options.noise_floor_codes >= 0.0 ? options.noise_floor_codes
-                                       : std::max(3.0 * s.read_noise_codes, 1e-4 * range));
+                                       : std::max(5.0 * std::sqrt(2.0) * s.read_noise_codes, 1e-4 * range));
 
   int with_position = 0;
   for (size_t i = 0; i < stack.frames.size(); ++i) {
@@ -190,6 +193,16 @@ Result<FlatFieldSetup> FlatFieldSetup::Create(const imaging::Stack& stack,
                          where + ": " + FrameName(stack, i) + " lamp.position_mm");
       }
     }
+  }
+  if (s.near_lights) {
+    // Directions are held constant over a tile of T × T pixels; a lateral offset δ changes a
+    // lamp's direction by at most δ / z_lamp, so T ≤ 2·tol·z_min / pitch keeps the error
+    // within tol = 0.02° (3.5e-4 rad) — 32 px for a lamp 1 m above a 0.2 mm pitch.
+    double z_min = std::numeric_limits<double>::max();
+    for (const auto& p : s.positions_mm) z_min = std::min(z_min, p.z());
+    const double tol_rad = 0.02 * M_PI / 180.0;
+    s.tile_px = std::clamp(static_cast<int>(2.0 * tol_rad * z_min / s.pixel_pitch_mm), 1, 32);
+    s.tile_direction_error_deg = 0.5 * s.tile_px * s.pixel_pitch_mm / z_min * 180.0 / M_PI;
   }
   s.describe = std::to_string(s.lights) + " lights, " +
                (s.near_lights ? "near point sources (per-pixel direction)" : "distant") + ", " +

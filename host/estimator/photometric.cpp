@@ -16,8 +16,6 @@ namespace impasto::estimator {
 
 namespace {
 
-constexpr int kBandRows = 32;   // rows per parallel task
-constexpr int kTileCols = 32;   // near lights: one direction set per 32 × 32 tile
 
 }  // namespace
 
@@ -110,6 +108,10 @@ SelectionParams ResolveSelection(const EstimatorOptions& o) {
   p.max_sqrt_cond = static_cast<float>(o.max_sqrt_cond);
   p.max_rejections = std::max(0, o.max_rejections);
   p.outlier_fraction = static_cast<float>(o.outlier_fraction);
+  p.highlight_fraction = static_cast<float>(o.highlight_fraction);
+  p.specular_cone_cos = o.selection == Selection::kRobust && o.specular_cone_deg > 0.0
+                            ? static_cast<float>(std::cos(o.specular_cone_deg * M_PI / 180.0))
+                            : 1.0f;
   switch (o.selection) {
     case Selection::kNone:  // plain least squares over every usable light
       p.apply_w1 = false;
@@ -157,7 +159,8 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
       [&] { return SubsetSolver(s.centre_directions, SubsetSolver::Fill::kLazy); });
   tbb::enumerable_thread_specific<std::vector<SpecularCandidate>> local_candidates;
   tbb::combinable<PassCounts> counts;
-  const int bands = (s.height + kBandRows - 1) / kBandRows;
+  const int band_rows = s.tile_px;
+  const int bands = (s.height + band_rows - 1) / band_rows;
 
   auto run_band = [&](int band) {
     SubsetSolver* solver = per_thread_solver ? &local_solvers.local()
@@ -166,9 +169,9 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
     PassCounts& pc = counts.local();
     PixelSamples ps;
     TileConstants tile_storage;
-    const int y0 = band * kBandRows;
-    const int y1 = std::min(s.height, y0 + kBandRows);
-    const int tile_cols = s.near_lights ? kTileCols : s.width;
+    const int y0 = band * band_rows;
+    const int y1 = std::min(s.height, y0 + band_rows);
+    const int tile_cols = s.near_lights ? s.tile_px : s.width;
     for (int x0 = 0; x0 < s.width; x0 += tile_cols) {
       const int x1 = std::min(s.width, x0 + tile_cols);
       const TileConstants* tile = &global_tile;

@@ -47,6 +47,8 @@ struct FlatFieldSetup {
   bool near_lights = false;
   std::vector<Eigen::Vector3d> positions_mm;  // near lights only
   double pixel_pitch_mm = 0.0;
+  int tile_px = 32;                       // geometry tile (near lights) and row band size
+  double tile_direction_error_deg = 0.0;  // bound on the direction error of the tiling
   // Estimated from the dark frame (0 when there is none).
   double read_noise_codes = 0.0;
   double dark_mean_above_black_codes = 0.0;
@@ -71,7 +73,9 @@ struct SelectionParams {
   int min_kept = 4;
   float max_sqrt_cond = 6.0f;
   int max_rejections = 3;
-  float outlier_fraction = 0.1f;   // reject when |LOO residual| > this × albedo
+  float outlier_fraction = 0.1f;   // reject a darker-than-predicted sample beyond this × albedo
+  float highlight_fraction = 0.1f; // reject a brighter-than-predicted sample beyond this × albedo
+  float specular_cone_cos = 1.0f;  // cos of the half-vector cone of model-based rejection (1 = off)
   float min_cos_reflectance = 0.05f;  // eq. (6) divides by cos θ: skip grazing samples
 };
 SelectionParams ResolveSelection(const EstimatorOptions& options);

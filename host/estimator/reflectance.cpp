@@ -19,19 +19,19 @@ constexpr const char* kChannel[3] = {"R", "G", "B"};
 // cond(H) reported for an exactly singular H: beyond 1/ε of double precision the number
 // carries no information, and Inf must not leave the library.
 constexpr double kMaxReportedCondition = 1e16;
-// Weight of the ridge term inside the prior P (relative to the unit-trace curvature term):
-// it only makes P positive definite when a basis direction has no curvature at all (a flat
-// spectrum in the span), so it must stay small next to the curvature term.
+// Weight of the ridge term inside the prior P: it only keeps P positive definite along the
+// grey direction itself, so it must stay small next to the unit weight of the chroma terms.
 constexpr double kPriorRidge = 1e-3;
 
-// P = (D₂B)ᵀ(D₂B): the summed squared second difference of Ŝ(λ) = Bσ over the grid, a
-// discrete roughness of the spectrum.  Normalised to unit trace, plus a small ridge.
-Eigen::Matrix3d SmoothnessPrior(const Eigen::Matrix<double, kN, 3>& b) {
-  Eigen::Matrix<double, kN - 2, 3> d2b;
-  for (int l = 0; l + 2 < kN; ++l) d2b.row(l) = b.row(l) - 2.0 * b.row(l + 1) + b.row(l + 2);
-  Eigen::Matrix3d p = d2b.transpose() * d2b;
-  const double trace = p.trace();
-  if (trace > 0.0) p /= trace;
+// P = I − ĝĝᵀ + ε I in σ-space (the basis is orthonormal, so ‖Bσ‖ = ‖σ‖): the squared
+// distance of Ŝ from the line of neutral spectra, ĝ being the unit coefficient vector of the
+// basis's best approximation to a flat (grey) reflectance.  Homogeneous in σ, so the solve
+// stays one 3×3 matrix.
+Eigen::Matrix3d NeutralPrior(const Eigen::Matrix<double, kN, 3>& b) {
+  const Eigen::Vector3d g =
+      b.completeOrthogonalDecomposition().solve(Eigen::Matrix<double, kN, 1>::Ones());
+  Eigen::Matrix3d p = Eigen::Matrix3d::Identity();
+  if (g.norm() > 0.0) p -= g.normalized() * g.normalized().transpose();
   return p + kPriorRidge * Eigen::Matrix3d::Identity();
 }
 
@@ -103,18 +103,18 @@ Result<ReflectanceModel> ReflectanceModel::Create(const spectral::CameraSensitiv
     m.normal_matrix_ = m.h_.transpose() * m.h_;
   } else {
     // Near-singular H (a narrow-line lamp, overlapping channels): ρ′ fixes only some
-    // directions of σ.  Generalised Tikhonov, σ̂ = (HᵀH + λP)⁻¹Hᵀρ′, with P the roughness of
-    // Ŝ(λ) rather than the plain ridge P = I: a ridge pulls the undetermined directions
-    // toward σ = 0, i.e. toward black, darkening every colour, while reflectances of paints
-    // are smooth in λ, so filling the undetermined part with the smoothest spectrum that
-    // matches ρ′ is the physically expected answer (a single 550 nm line giving ρ′ = 0.5
-    // yields a near-flat 50 % grey, not a dark spike).  P is homogeneous in σ, so M stays one
-    // 3×3 matrix for the hot loop.  λ = σ_max(H)²/max_condition: directions of H with
-    // σ_i² ≫ λ are left as measured; weaker ones are filled from the prior.
+    // directions of σ.  Generalised Tikhonov, σ̂ = (HᵀH + λP)⁻¹Hᵀρ′, with P the distance of
+    // Ŝ from the neutral (grey) spectra rather than the plain ridge P = I: a ridge pulls the
+    // undetermined directions toward σ = 0, i.e. toward black, darkening every colour, while
+    // with no information about chroma the least-committal physical answer is "as neutral as
+    // the measurement allows" (a single 550 nm line giving ρ′ = 0.5 yields the 50 % grey,
+    // not a dark spike; a roughness prior was tried and left a ±25 % ripple, because the
+    // basis's smoothest member is not flat).  λ = σ_max(H)²/max_condition: directions of H
+    // with σ_i² ≫ λ keep what was measured; weaker ones are filled from the prior.
     m.regularised_ = true;
     m.regularisation_lambda_ = sv(0) * sv(0) / options.max_condition;
     m.normal_matrix_ = m.h_.transpose() * m.h_ +
-                       m.regularisation_lambda_ * SmoothnessPrior(m.basis_matrix_);
+                       m.regularisation_lambda_ * NeutralPrior(m.basis_matrix_);
     m.solve_ = m.normal_matrix_.ldlt().solve(m.h_.transpose());
   }
   if (!m.solve_.allFinite()) {
@@ -147,11 +147,11 @@ Eigen::Vector3d ReflectanceModel::Solve(const Eigen::Vector3d& rho_prime) const 
       s.maxCoeff() <= max_reflectance_ + bound_tolerance_) {
     return sigma;
   }
-  // Ŝ leaves [0, max]: minimise the same quadratic as the plain solve, ‖Hσ − ρ′‖² (+ λσᵀPσ),
+  // Ŝ leaves the bounds: minimise the same quadratic as the plain solve, ‖Hσ − ρ′‖² (+ λσᵀPσ),
   // over the σ whose spectrum stays within bounds at all 61 wavelengths.
   const Eigen::Vector3d c = h_.transpose() * rho_prime;
-  return SolveBoundedQp(normal_matrix_, c, basis_matrix_, 0.0, max_reflectance_,
-                        interior_point_)
+  return SolveBoundedQp(normal_matrix_, c, basis_matrix_, -bound_tolerance_,
+                        max_reflectance_ + bound_tolerance_, interior_point_)
       .sigma;
 }
 

@@ -15,10 +15,15 @@ struct ReflectanceOptions {
   // H is near-singular when E is a narrow line or the channels overlap; above this condition
   // number the solve is Tikhonov-regularised instead of a plain inverse.
   double max_condition = 1e4;
-  // Physical bounds on Ŝ(λ) (white-board units: a perfect white is 1) and how far the plain
-  // solve may stray past them before the bounded least-squares step is taken.
+  // Physical bounds on Ŝ(λ) (white-board units: a perfect white is 1): Ŝ is kept within
+  // [−bound_tolerance, max_reflectance + bound_tolerance].  The tolerance is the basis's own
+  // overshoot: the L2 projections of the 313 real reflectances of rawtoaces190, cie2017 and
+  // the ColorChecker onto the default basis span [−0.111, 1.116], so a tighter bound would
+  // exclude the best the 3-basis can represent (measured, ColorChecker via Canon 5D Mark II
+  // under A: mean ΔE00 1.21 unbounded, 1.27 at 0.15, 1.60 at 0).  0.15 still stops the wild
+  // solutions of a near-singular H.
   double max_reflectance = 1.0;
-  double bound_tolerance = 1e-3;
+  double bound_tolerance = 0.15;
 };
 
 class ReflectanceModel {
@@ -35,6 +40,10 @@ class ReflectanceModel {
   const Eigen::Matrix3d& SolveMatrix() const { return solve_; }
   double condition_number() const { return condition_; }
   bool regularised() const { return regularised_; }
+  // The bounds Solve() keeps Ŝ(λ) within: [−bound_tolerance(), max_reflectance() +
+  // bound_tolerance()] (a caller's fast pre-check should use the same numbers).
+  double bound_tolerance() const { return bound_tolerance_; }
+  double max_reflectance() const { return max_reflectance_; }
 
   // σ̂ for one pixel, then bounded so that 0 ≤ Ŝ(λ) ≤ max_reflectance where that is
   // achievable (a small constrained least-squares step when the plain solve leaves bounds).
@@ -59,7 +68,7 @@ class ReflectanceModel {
   // with Q = HᵀH (+ λP when regularised), so its unconstrained minimiser is SolveMatrix()ρ′.
   Eigen::Matrix3d normal_matrix_ = Eigen::Matrix3d::Identity();
   double regularisation_lambda_ = 0.0;
-  double bound_tolerance_ = 1e-3;
+  double bound_tolerance_ = 0.15;
   Eigen::Vector3d interior_point_ = Eigen::Vector3d::Zero();  // strictly feasible start
 
  public:

@@ -121,7 +121,7 @@ TEST(ReflectanceTest, ColorCheckerThroughCanon5DMarkIIUnderAMatchesTheThreeChann
   EXPECT_LT(de_d65 / n, 3.5);
 }
 
-TEST(ReflectanceTest, NarrowLedLineIsRegularisedToABoundedNearFlatSpectrum) {
+TEST(ReflectanceTest, NarrowLedLineIsRegularisedToTheBasisGreyOfTheMeasuredLevel) {
   const Fixture f = Load();
   // A 5-nm-wide line at 550 nm: one sample of the 5 nm grid.  Every channel then measures
   // only Ŝ(550 nm), so H has rank 1.
@@ -139,15 +139,17 @@ TEST(ReflectanceTest, NarrowLedLineIsRegularisedToABoundedNearFlatSpectrum) {
   const Eigen::Vector3d sigma = model->Solve(Eigen::Vector3d::Constant(0.5));
   ASSERT_TRUE(sigma.allFinite());
   const spectral::Spectrum s = FromSigma(f.basis, sigma);
-  // What was measured is honoured: Ŝ(550) = 0.5 within 0.02 (the smoothness prior costs a
-  // little fit), and the smoothness prior fills the rest near-flat: within ±0.15 of 0.5.
-  EXPECT_NEAR(s[30], 0.5, 0.02);
-  EXPECT_GT(s.Min(), 0.35);
-  EXPECT_LT(s.Max(), 0.65);
+  // What was measured is honoured: Ŝ(550) = 0.5 within 0.01 (λ is tiny next to the
+  // measured direction); the rest is filled with the basis's own grey, i.e. the L2
+  // projection of a flat 0.5 rescaled to Ŝ(550): equal within 0.01 at every λ.
+  EXPECT_NEAR(s[30], 0.5, 0.01);
+  const spectral::Spectrum grey =
+      Reconstruct(f.basis, ProjectOntoBasis(f.basis, spectral::Spectrum::Constant(0.5)));
+  for (int l = 0; l < kN; ++l) EXPECT_NEAR(s[l], grey[l] * 0.5 / grey[30], 0.01) << l;
   // An impossible measurement still gives a physical spectrum (bounds tolerance 1e-9).
   const spectral::Spectrum wild = FromSigma(f.basis, model->Solve(Eigen::Vector3d(4, -2, 9)));
-  EXPECT_GE(wild.Min(), -1e-9);
-  EXPECT_LE(wild.Max(), 1.0 + 1e-9);
+  EXPECT_GE(wild.Min(), -0.15 - 1e-9);  // the default bound_tolerance, plus round-off
+  EXPECT_LE(wild.Max(), 1.15 + 1e-9);
 }
 
 TEST(ReflectanceTest, OverlappingChannelsAreRegularisedFiniteAndBounded) {
@@ -173,8 +175,8 @@ TEST(ReflectanceTest, OverlappingChannelsAreRegularisedFiniteAndBounded) {
     const Eigen::Vector3d sigma = model->Solve(rho);
     ASSERT_TRUE(sigma.allFinite());
     const spectral::Spectrum s = FromSigma(f.basis, sigma);
-    EXPECT_GE(s.Min(), -1e-3 - 1e-9);  // bound_tolerance of the fast path
-    EXPECT_LE(s.Max(), 1.0 + 1e-3 + 1e-9);
+    EXPECT_GE(s.Min(), -0.15 - 1e-9);  // the default bound_tolerance, plus round-off
+    EXPECT_LE(s.Max(), 1.15 + 1e-9);
   }
 }
 
@@ -183,13 +185,13 @@ TEST(ReflectanceTest, OutOfGamutMeasurementGivesTheBoundedLeastSquaresOptimum) {
   auto model = ReflectanceModel::Create(f.camera, f.a, f.basis);
   ASSERT_TRUE(model.ok());
   // A saturated red brighter than white in R: the plain inverse leaves [0, 1].
-  const Eigen::Vector3d rho(1.3, 0.05, 0.02);
+  const Eigen::Vector3d rho(1.6, 0.05, 0.02);
   const spectral::Spectrum plain = FromSigma(f.basis, model->SolveMatrix() * rho);
-  ASSERT_TRUE(plain.Min() < 0.0 || plain.Max() > 1.0);
+  ASSERT_TRUE(plain.Min() < -0.15 || plain.Max() > 1.15);
   const Eigen::Vector3d sigma = model->Solve(rho);
   const spectral::Spectrum s = FromSigma(f.basis, sigma);
-  EXPECT_GE(s.Min(), -1e-9);  // feasible to round-off
-  EXPECT_LE(s.Max(), 1.0 + 1e-9);
+  EXPECT_GE(s.Min(), -0.15 - 1e-9);  // feasible to round-off
+  EXPECT_LE(s.Max(), 1.15 + 1e-9);
   // Optimality: no feasible point nearby fits ‖Hσ − ρ′‖ better (convex problem, so a local
   // optimum is the global one).  Perturbations of 1e-3 in σ, 3000 tries.
   const auto objective = [&](const Eigen::Vector3d& x) { return (model->H() * x - rho).squaredNorm(); };
@@ -200,7 +202,7 @@ TEST(ReflectanceTest, OutOfGamutMeasurementGivesTheBoundedLeastSquaresOptimum) {
   for (int t = 0; t < 3000; ++t) {
     const Eigen::Vector3d x = sigma + Eigen::Vector3d(g(rng), g(rng), g(rng));
     const spectral::Spectrum sx = FromSigma(f.basis, x);
-    if (sx.Min() < 0.0 || sx.Max() > 1.0) continue;
+    if (sx.Min() < -0.15 || sx.Max() > 1.15) continue;
     ++feasible;
     EXPECT_GE(objective(x), best - 1e-12);
   }

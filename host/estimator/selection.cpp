@@ -90,7 +90,8 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
       drop = true;
     }
     kept[j] = drop ? 0 : 1;
-    readmit[j] = drop ? 1 : 0;
+    // Samples in the noise floor carry no information: never re-admitted.
+    readmit[j] = drop && !ps.below_floor[j] ? 1 : 0;
     count += drop ? 0 : 1;
   }
   uint32_t mask = MaskOf(kept, lights);
@@ -124,6 +125,46 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
     }
   }
 
+  // Improvement: model-based highlight rejection.  The varnish lobe (eqs 10-11) peaks where
+  // the normal meets the half vector q_j = (l_j + v)/|l_j + v|; a kept sample whose q_j lies
+  // within `specular_cone` of the current normal and that is brighter than the others predict
+  // (positive leave-one-out residual) is a highlight, whatever its size.
+  if (p.specular_cone_cos < 1.0f) {
+    const SubsetSolve& sol = solver.Get(mask, kept);
+    const int floor_count = p.enforce_min_kept ? std::max(3, std::min(p.min_kept, usable)) : 3;
+    if (sol.solvable) {
+      Fit(sol, ps.g, lights, b);
+      const float albedo = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
+      int best = -1;
+      float best_cos = p.specular_cone_cos;
+      for (int j = 0; j < lights && albedo > 0.0f; ++j) {
+        if (!kept[j]) continue;
+        const Eigen::Vector3f& l = dirs[static_cast<size_t>(j)];
+        Eigen::Vector3f q(l.x(), l.y(), l.z() + 1.0f);
+        const float qn = q.norm();
+        if (!(qn > 1e-6f)) continue;
+        const float c = (b[0] * q.x() + b[1] * q.y() + b[2] * q.z()) / (albedo * qn);
+        const float omh = 1.0f - sol.hat[static_cast<size_t>(j)];
+        if (c > best_cos && omh >= kMinOneMinusHat && ps.g[j] - Dot(b, l) > 0.0f) {
+          best = j;
+          best_cos = c;
+        }
+      }
+      if (best >= 0 && count - 1 >= floor_count) {
+        kept[best] = 0;
+        const uint32_t trial = MaskOf(kept, lights);
+        const SubsetSolve& t = solver.Get(trial, kept);
+        if (t.solvable && (!p.enforce_min_kept || t.sqrt_cond <= p.max_sqrt_cond)) {
+          mask = trial;
+          --count;
+          r.flags |= kFlagHighlight;
+        } else {
+          kept[best] = 1;
+        }
+      }
+    }
+  }
+
   // Improvement: residual-based rejection.  Drop the kept sample with the largest
   // leave-one-out Lambertian residual |r_j| / (1 − h_jj) while it exceeds a fraction of the
   // albedo; a light the fit puts behind the surface (b·l_j ≤ 0) goes first (attached shadow).
@@ -137,7 +178,12 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
       Fit(sol, ps.g, lights, b);
       const float albedo = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
       if (!(albedo > 0.0f)) break;
-      const float threshold = p.outlier_fraction * albedo;
+      // Scores are in units of their threshold: brighter-than-predicted samples (highlights)
+      // against highlight_fraction, darker ones (shadows, grazing falloff) against
+      // outlier_fraction.
+      const float inv_hi = 1.0f / (p.highlight_fraction * albedo);
+      const float inv_lo = 1.0f / (p.outlier_fraction * albedo);
+      const float threshold = 1.0f;
       for (int j = 0; j < lights; ++j) {
         score[j] = -1.0f;
         if (!kept[j]) continue;
@@ -145,7 +191,9 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
         resid[j] = ps.g[j] - pred;
         const float omh = 1.0f - sol.hat[static_cast<size_t>(j)];
         if (omh < kMinOneMinusHat) continue;
-        score[j] = pred <= 0.0f ? std::numeric_limits<float>::max() : std::abs(resid[j]) / omh;
+        const float loo = resid[j] / omh;
+        score[j] = pred <= 0.0f ? std::numeric_limits<float>::max()
+                                : (loo > 0.0f ? loo * inv_hi : -loo * inv_lo);
       }
       int removed = -1;
       for (int tries = 0; tries < count; ++tries) {

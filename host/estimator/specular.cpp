@@ -169,21 +169,23 @@ Result<SpecularFitResult> FitSpecularLobe(const SpecularFitInput& input,
     const Eigen::Vector3d& n = smoothed[k];
     if (n.squaredNorm() == 0.0 || n.dot(view) < min_cos_tilt) continue;
     const SpecularCandidate& c = input.candidates[k];
+    // Every usable sample enters the binning, faint ones too: the reliability threshold
+    // min_rho_s is applied to each φ bin's median (see ResampleEvenly), so that the faint
+    // majority of a far-tail bin outvotes the few outliers that rise above the threshold.
     const double intensity = SpecularIntensity(c.rho_s);
-    if (!(intensity >= options.min_rho_s)) continue;
     TransformedSample s = TransformSpecularSample(n, lights[static_cast<size_t>(c.light)], view,
                                                   intensity, input.refractive_index);
     if (s.usable) samples.push_back(s);
   }
-  result.samples_used = static_cast<int>(samples.size());
-  if (result.samples_used < options.min_samples) {
+
+  ResampledPoints pts = ResampleEvenly(samples, options.phi_bins, kMaxPerBin, options.min_rho_s);
+  result.samples_used = pts.reliable_samples;
+  if (result.samples_used < options.min_samples || pts.phi_rad.empty()) {
     return Decline(result, fmt::format("{} reliable highlight samples < min_samples {} (ρ_S ≥ "
                                        "{} white units, tilt ≤ {}°)",
                                        result.samples_used, options.min_samples,
                                        options.min_rho_s, options.max_tilt_deg));
   }
-
-  ResampledPoints pts = ResampleEvenly(samples, options.phi_bins, kMaxPerBin);
   const auto [phi_lo, phi_hi] = std::minmax_element(pts.phi_rad.begin(), pts.phi_rad.end());
   const double span = *phi_hi - *phi_lo;
   result.phi_rad = pts.bin_phi_rad;

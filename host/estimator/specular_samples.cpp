@@ -103,13 +103,51 @@ TransformedSample TransformSpecularSample(const Eigen::Vector3d& normal,
   const double value = intensity * g.cos_theta_l * g.cos_theta_v / gf;
   if (!std::isfinite(value) || !std::isfinite(g.phi_rad)) return out;
   out.usable = true;
+  out.intensity = intensity;
   out.phi_rad = g.phi_rad;
   out.rho_s = value;
   return out;
 }
 
+namespace {
+
+// Samples of each of `bins` equal-width bins over [lo, hi], and whether each bin's median
+// intensity reaches `min_intensity`.
+struct Binning {
+  std::vector<std::vector<size_t>> members;
+  std::vector<bool> reliable;
+};
+
+Binning BinByPhi(const std::vector<TransformedSample>& samples, int bins, double lo, double hi,
+                 double min_intensity) {
+  Binning out;
+  out.members.resize(static_cast<size_t>(bins));
+  out.reliable.assign(static_cast<size_t>(bins), false);
+  const double width = (hi - lo) / bins;
+  for (size_t i = 0; i < samples.size(); ++i) {
+    const TransformedSample& s = samples[i];
+    if (!s.usable || s.phi_rad < lo || s.phi_rad > hi) continue;
+    const int b = width > 0.0 ? std::clamp(static_cast<int>((s.phi_rad - lo) / width), 0, bins - 1)
+                              : 0;
+    out.members[static_cast<size_t>(b)].push_back(i);
+  }
+  std::vector<double> values;
+  for (size_t b = 0; b < out.members.size(); ++b) {
+    const std::vector<size_t>& m = out.members[b];
+    if (m.empty()) continue;
+    values.clear();
+    for (size_t i : m) values.push_back(samples[i].intensity);
+    const size_t mid = (values.size() - 1) / 2;
+    std::nth_element(values.begin(), values.begin() + static_cast<long>(mid), values.end());
+    out.reliable[b] = values[mid] >= min_intensity;
+  }
+  return out;
+}
+
+}  // namespace
+
 ResampledPoints ResampleEvenly(const std::vector<TransformedSample>& samples, int bins,
-                               int max_per_bin) {
+                               int max_per_bin, double min_intensity) {
   ResampledPoints out;
   bins = std::max(1, bins);
   max_per_bin = std::max(1, max_per_bin);
@@ -120,27 +158,32 @@ ResampledPoints ResampleEvenly(const std::vector<TransformedSample>& samples, in
     hi = std::max(hi, s.phi_rad);
   }
   if (!(hi >= lo)) return out;
-  const double width = (hi - lo) / bins;
-  std::vector<std::vector<size_t>> members(static_cast<size_t>(bins));
-  for (size_t i = 0; i < samples.size(); ++i) {
-    if (!samples[i].usable) continue;
-    int b = width > 0.0 ? static_cast<int>((samples[i].phi_rad - lo) / width) : 0;
-    b = std::clamp(b, 0, bins - 1);
-    members[static_cast<size_t>(b)].push_back(i);
+  // First pass: where along φ the highlight is reliable at all.
+  const Binning coarse = BinByPhi(samples, 4 * bins, lo, hi, min_intensity);
+  double rlo = INFINITY, rhi = -INFINITY;
+  for (size_t b = 0; b < coarse.members.size(); ++b) {
+    if (!coarse.reliable[b]) continue;
+    for (size_t i : coarse.members[b]) {
+      rlo = std::min(rlo, samples[i].phi_rad);
+      rhi = std::max(rhi, samples[i].phi_rad);
+    }
   }
-  for (std::vector<size_t>& m : members) {
-    if (m.empty()) continue;
+  if (!(rhi >= rlo)) return out;
+  Binning fine = BinByPhi(samples, bins, rlo, rhi, min_intensity);
+  for (size_t b = 0; b < fine.members.size(); ++b) {
+    std::vector<size_t>& m = fine.members[b];
+    if (m.empty() || !fine.reliable[b]) continue;
+    for (size_t i : m) out.reliable_samples += samples[i].intensity >= min_intensity ? 1 : 0;
     std::sort(m.begin(), m.end(),
-              [&](size_t a, size_t b) { return samples[a].rho_s < samples[b].rho_s; });
+              [&](size_t a, size_t c) { return samples[a].rho_s < samples[c].rho_s; });
     const size_t n = m.size();
     const size_t trim = n / 4;  // drop the lowest and highest quarter
-    const size_t first = trim, last = n - trim;  // [first, last)
-    const size_t kept = last - first;
+    const size_t first = trim, kept = n - 2 * trim;
     const size_t take = std::min(kept, static_cast<size_t>(max_per_bin));
     const double weight = 1.0 / static_cast<double>(take);
     for (size_t t = 0; t < take; ++t) {
       // Evenly spread picks over the kept range (all of it when kept ≤ max_per_bin).
-      const size_t idx = first + (take == kept ? t : (t * kept) / take);
+      const size_t idx = first + (t * kept) / take;
       out.phi_rad.push_back(samples[m[idx]].phi_rad);
       out.rho_s.push_back(samples[m[idx]].rho_s);
       out.weight.push_back(weight);

@@ -28,8 +28,9 @@ double SpecularIntensity(const Eigen::Vector3d& rho_s);
 
 struct TransformedSample {
   bool usable = false;
-  double phi_rad = 0.0;  // angle between n and the bisector q
-  double rho_s = 0.0;    // eq. (17): intensity · cosθ_l · cosθ_v / (G F), = β·D(φ,γ) ideally
+  double phi_rad = 0.0;    // angle between n and the bisector q
+  double rho_s = 0.0;      // eq. (17): intensity · cosθ_l · cosθ_v / (G F), = β·D(φ,γ) ideally
+  double intensity = 0.0;  // the untransformed ‖ρ_S‖/√3 (white units), for the reliability test
 };
 
 // Eq. (17) for one sample.  ρ′ of eq. (15) was divided by cos θ_l, so the intensity is
@@ -48,13 +49,17 @@ struct ResampledPoints {
   // One representative per occupied bin (its median sample by ρ_S), for reports.
   std::vector<double> bin_phi_rad, bin_rho_s;
   int bins_used = 0;
+  int reliable_samples = 0;  // samples at or above min_intensity in the reliable bins
 };
 
-// Even density along φ: equal-width bins over the samples' φ range; in each bin the central
-// half of the samples by ρ_S is kept (a trimmed median: outliers of either sign drop out),
-// thinned evenly to at most max_per_bin.  Keeping actual samples rather than bin means keeps
-// noise-free data exactly on the curve β·D(φ,γ).
+// Even density along φ: equal-width bins; a bin is reliable when the MEDIAN intensity of its
+// samples reaches min_intensity (so a far-tail bin where only outliers rise above the
+// threshold is dropped, while per-sample thresholding would keep exactly those outliers).
+// The φ range is that of the reliable bins of a first pass at 4× the resolution.  In each
+// reliable bin the central half of the samples by ρ_S is kept (a trimmed median: outliers of
+// either sign drop out), thinned evenly to at most max_per_bin.  Keeping actual samples
+// rather than bin means keeps noise-free data exactly on the curve β·D(φ,γ).
 ResampledPoints ResampleEvenly(const std::vector<TransformedSample>& samples, int bins,
-                               int max_per_bin);
+                               int max_per_bin, double min_intensity);
 
 }  // namespace impasto::estimator

@@ -15,6 +15,6 @@ impasto_library(impasto_imaging
   PRIVATE_DEPS ZLIB::ZLIB nlohmann_json::nlohmann_json fmt::fmt)
 
 impasto_test(impasto_imaging_test
-  SOURCES image_io_test.cpp
-  DEPS impasto_imaging
+  SOURCES image_io_test.cpp mat_v5_test.cpp diligent_test.cpp manifest_test.cpp rti_test.cpp
+  DEPS impasto_imaging ZLIB::ZLIB
   TIMEOUT 60)

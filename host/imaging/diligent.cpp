@@ -120,7 +120,7 @@ Result<Stack> ReadDiligentStack(const fs::path& dir, const StackReadOptions& opt
     }
     stack.mask = std::move(mask);
   }
-  IMPASTO_RETURN_IF_ERROR(ValidateStack(stack));
+  IMPASTO_RETURN_IF_ERROR(internal::ValidateWithSource(stack, dir.string()));
   return stack;
 }
 

@@ -1,5 +1,6 @@
 // Reader of the project's stack manifest (docs/manifest.md).  Every error names the manifest
 // and the JSON field ("…/manifest.json: frames[3].lamp.direction") or the file it refers to.
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -120,8 +121,21 @@ Result<Stack> ReadManifestStack(const fs::path& path, const StackReadOptions& op
   if (text.str().find_first_not_of(" \t\r\n") == std::string::npos) {
     return MakeError(ErrorCode::kParse, "manifest is empty", manifest.string());
   }
-  const json root = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
-  if (root.is_discarded() || !root.is_object()) {
+  json root;
+  try {
+    root = json::parse(text.str());
+  } catch (const json::parse_error& e) {
+    // nlohmann reports a byte offset; turn it into the line an editor shows.
+    const std::string& t = text.str();
+    const size_t end = std::min(static_cast<size_t>(e.byte), t.size());
+    const auto line = 1 + std::count(t.begin(), t.begin() + static_cast<std::ptrdiff_t>(end), '\n');
+    return MakeError(ErrorCode::kParse, std::string("invalid JSON (NaN/Inf are not JSON): ") + e.what(),
+                     manifest.string() + ":" + std::to_string(line));
+  } catch (const json::exception& e) {  // e.g. out_of_range.406: a number overflowing double
+    return MakeError(ErrorCode::kParse, std::string("invalid JSON: ") + e.what(),
+                     manifest.string());
+  }
+  if (!root.is_object()) {
     return MakeError(ErrorCode::kParse, "not a JSON object", manifest.string());
   }
   const Reader r(root, manifest);
@@ -250,13 +264,8 @@ Result<Stack> ReadManifestStack(const fs::path& path, const StackReadOptions& op
     if (!spd.ok()) return r.Bad("illuminant", spd.error().ToString(), spd.error().code);
     stack.illuminant = std::move(spd).value();
   }
-  auto valid = ValidateStack(stack);
-  if (!valid.ok()) {
-    Error e = valid.error();
-    // Frame errors name the frame file; say which manifest it belongs to as well.
-    e.where = manifest.string() + ": " + e.where;
-    return e;
-  }
+  // Frame errors name the frame file; say which manifest it belongs to as well.
+  IMPASTO_RETURN_IF_ERROR(internal::ValidateWithSource(stack, manifest.string()));
   return stack;
 }
 

@@ -1,7 +1,8 @@
 // RTI folders: an .lp light file ("count" on the first line, then "image x y z" per image;
 // the layout RTIBuilder and ISTI-CNR relight use) beside 8-bit sRGB JPEGs.
 // Directions are taken in Stack's frame (x right, y toward the top of the image, z toward
-// the camera), which is the convention of those tools.  The RealRTI dome files store
+// the camera), the convention of those tools.  Checked on RealRTI item6 (rti_test.cpp): the
+// normals they give are integrable with that handedness and not with a mirrored axis.  The RealRTI dome files store
 // |l| ≈ 0.97 (their calibration), so lengths within kLengthTolerance of 1 are normalised.
 #include <algorithm>
 #include <sstream>
@@ -117,7 +118,7 @@ Result<Stack> ReadRtiStack(const fs::path& path, const StackReadOptions& options
     }
     stack.frames.push_back(std::move(frame));
   }
-  IMPASTO_RETURN_IF_ERROR(ValidateStack(stack));
+  IMPASTO_RETURN_IF_ERROR(internal::ValidateWithSource(stack, lp.string()));
   return stack;
 }
 

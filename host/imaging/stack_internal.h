@@ -31,4 +31,7 @@ Result<std::vector<int>> SelectLamps(const std::vector<int>& lights, int count,
 Result<Eigen::Vector3d> UnitDirection(const std::vector<double>& v, double tolerance,
                                       const std::string& where);
 
+// ValidateStack's errors name the frame file; readers prefix where it lives ("<source>: ").
+Status ValidateWithSource(const Stack& stack, const std::string& source);
+
 }  // namespace impasto::imaging::internal

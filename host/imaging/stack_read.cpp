@@ -90,6 +90,15 @@ Result<Eigen::Vector3d> UnitDirection(const std::vector<double>& v, double toler
   return Eigen::Vector3d(d / norm);
 }
 
+Status ValidateWithSource(const Stack& stack, const std::string& source) {
+  Status st = ValidateStack(stack);
+  if (st.ok()) return st;
+  Error e = st.error();
+  // Stack-wide errors carry stack.source; frame errors carry the frame's file name.
+  e.where = (e.where.empty() || e.where == stack.source) ? source : source + ": " + e.where;
+  return e;
+}
+
 }  // namespace internal
 
 Result<std::vector<int>> ParseLightList(std::string_view text) {

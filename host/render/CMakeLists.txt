@@ -7,6 +7,10 @@ impasto_library(impasto_render
     lights.cpp
     colour_out.cpp
     render_io.cpp
+    sweep.cpp
+    exports.cpp
+    ptm.cpp
+    render_command.cpp
     view.cpp
     response.cpp
     render.cpp
@@ -21,12 +25,22 @@ impasto_test(impasto_render_test
   SOURCES
     reflection_test.cpp
     paths_test.cpp
+    scene_test.cpp
+    colour_out_test.cpp
+    sim_match_test.cpp
+    ptm_test.cpp
+    bad_input_test.cpp
   DEPS impasto_render
   TIMEOUT 60)
-if(TARGET impasto_sim)
-  target_link_libraries(impasto_render_test PRIVATE impasto_sim)
-  target_compile_definitions(impasto_render_test PRIVATE IMPASTO_HAVE_SIM=1)
-endif()
+# The simulator (added after render, host/CMakeLists.txt) is linked once every folder is
+# configured, so sim_match_test.cpp can compare against its noise-free frames.
+function(impasto_render_link_sim)
+  if(TARGET impasto_sim)
+    target_link_libraries(impasto_render_test PRIVATE impasto_sim)
+    target_compile_definitions(impasto_render_test PRIVATE IMPASTO_HAVE_SIM=1)
+  endif()
+endfunction()
+cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL impasto_render_link_sim)
 
 # Benchmarks (not tests): speed of the fast and spectral paths, and the held-out-light
 # comparison against a per-pixel PTM.

@@ -70,7 +70,8 @@ Result<Eigen::Matrix3d> OutputMatrix(const ColourOptions& options,
     case OutputSpace::kXyz:
       break;
   }
-  return std::exp2(options.exposure_ev) * space * adapt;
+  const Eigen::Matrix3d m = std::exp2(options.exposure_ev) * space * adapt;
+  return m;
 }
 
 void ApplyMatrix(const Eigen::Matrix3d& m, imaging::ImageF* image) {

@@ -29,8 +29,9 @@ struct Light {
   double intensity = 1.0;
 };
 
-// Uniform ambient light: a Lambertian surface under a uniform hemisphere of radiance reflects
-// S(λ)·A(λ) whatever its normal (cast shadows and inter-reflection are not modelled, §6).
+// Uniform ambient light from the hemisphere above the canvas: a Lambertian facet with normal
+// n reflects (1 + n_z)/2 · S(λ)·A(λ) (the view factor of a tilted plane to the hemisphere;
+// cast shadows and inter-reflection are not modelled, §6).
 struct Ambient {
   spectral::Spectrum spd;
   std::string spd_name;

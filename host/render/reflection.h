@@ -86,6 +86,17 @@ inline double TsSpecularFactor(const TsGeometry& g, double gamma_rad, double bet
          g.cos_theta_v;
 }
 
+// The same factor with F(θ_q, n) already evaluated — for callers where θ_q is constant over
+// many pixels (a distant lamp seen by an orthographic camera: q is then fixed).  D is skipped
+// where ln2 φ²/γ² > 100, i.e. D < 4e-44: below anything a float or a camera can hold.
+inline double TsSpecularFactorWithFresnel(const TsGeometry& g, double gamma_rad, double beta,
+                                          double fresnel) {
+  if (!g.lit_and_visible || gamma_rad <= 0.0) return 0.0;
+  const double exponent = kLn2 * g.phi_rad * g.phi_rad / (gamma_rad * gamma_rad);
+  if (exponent > 100.0) return 0.0;
+  return beta * std::exp(-exponent) * fresnel * TsGeometricAttenuation(g) / g.cos_theta_v;
+}
+
 // The diffuse factor of eq. (10): cos θ_l, which multiplies S(λ) E(λ); 0 in self-shadow.
 inline double LambertFactor(const TsGeometry& g) {
   return g.lit_and_visible ? g.cos_theta_l : 0.0;

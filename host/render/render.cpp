@@ -19,6 +19,12 @@ struct PreparedLight {
   const Light* light = nullptr;
   LampOperators ops;  // fast path: M_j and e_j (response.h)
   Eigen::Vector3d k;  // spectral path: per-channel normalisation k_i
+  // A distant lamp seen by an orthographic camera: l, v and so q and θ_q are the same at
+  // every pixel, and F(θ_q, n) is evaluated once.
+  bool fixed_bisector = false;
+  Eigen::Vector3d bisector = Eigen::Vector3d::UnitZ();
+  double cos_theta_q = 1.0;
+  double fresnel = 0.0;
 };
 
 struct Prepared {
@@ -30,6 +36,10 @@ struct Prepared {
   double gamma_rad = 0.0, beta = 0.0, index = 1.45;
 };
 
+// A facet tilted from the canvas plane sees the part of the uniform ambient hemisphere above
+// its own horizon: view factor (1 + n_z)/2 (the simulator uses the same, sim/simulate.cpp).
+double AmbientViewFactor(const Eigen::Vector3d& n) { return 0.5 * (1.0 + n.z()); }
+
 // Fast path: Σ_j I_j (cos θ_l · M_j σ + s_j · e_j) + a · M_A σ, with s_j the specular factor
 // of eq. (10).  M_j σ is exact by linearity of eqs (5) and (19) in σ and E.
 Eigen::Vector3d ShadeFast(const Prepared& p, const SurfaceSample& s, const Eigen::Vector3d& point,
@@ -38,15 +48,32 @@ Eigen::Vector3d ShadeFast(const Prepared& p, const SurfaceSample& s, const Eigen
   const Eigen::Vector3d sigma(s.sigma[0], s.sigma[1], s.sigma[2]);
   Eigen::Vector3d out = Eigen::Vector3d::Zero();
   if (!(n.dot(v) > 0.0)) return out;  // the viewer sees this texel's back: black (§6)
-  if (p.ambient) out += p.ambient_ops.diffuse * sigma;
+  if (p.ambient) out += AmbientViewFactor(n) * (p.ambient_ops.diffuse * sigma);
+  const double cos_v = n.dot(v);
   for (const PreparedLight& pl : p.lights) {
     Eigen::Vector3d l;
     double falloff = 0.0;
     LightAt(*pl.light, point, &l, &falloff);
-    const TsGeometry g = ComputeTsGeometryFast(n, l, v);
-    if (!g.lit_and_visible) continue;  // self-shadow, n·l ≤ 0 (§6)
-    Eigen::Vector3d c = g.cos_theta_l * (pl.ops.diffuse * sigma);
-    if (p.has_lobe) c += TsSpecularFactor(g, p.gamma_rad, p.beta, p.index) * pl.ops.specular;
+    const double cos_l = n.dot(l);
+    if (!(cos_l > 0.0)) continue;  // self-shadow, n·l ≤ 0 (§6)
+    Eigen::Vector3d c = cos_l * (pl.ops.diffuse * sigma);
+    if (p.has_lobe) {
+      double spec = 0.0;
+      if (pl.fixed_bisector) {
+        TsGeometry g;
+        g.cos_theta_l = cos_l;
+        g.cos_theta_v = cos_v;
+        g.cos_phi = std::clamp(n.dot(pl.bisector), -1.0, 1.0);
+        g.phi_rad = AcosUnitInterval(g.cos_phi);
+        g.cos_theta_q = pl.cos_theta_q;
+        g.lit_and_visible = true;
+        spec = TsSpecularFactorWithFresnel(g, p.gamma_rad, p.beta, pl.fresnel);
+      } else {
+        const TsGeometry g = ComputeTsGeometryFast(n, l, v);
+        spec = TsSpecularFactor(g, p.gamma_rad, p.beta, p.index);
+      }
+      c += spec * pl.ops.specular;
+    }
     out += falloff * c;
   }
   return out;
@@ -76,7 +103,8 @@ Eigen::Vector3d ShadeSpectral(const Prepared& p, const Material& m, const Respon
   };
   double y[kN];
   if (p.ambient) {
-    for (int w = 0; w < kN; ++w) y[w] = p.ambient->level * refl[w] * p.ambient->spd[w];
+    const double vf = AmbientViewFactor(n);
+    for (int w = 0; w < kN; ++w) y[w] = vf * p.ambient->level * refl[w] * p.ambient->spd[w];
     out += integrate(y, p.ambient_k);
   }
   for (const PreparedLight& pl : p.lights) {
@@ -93,11 +121,23 @@ Eigen::Vector3d ShadeSpectral(const Prepared& p, const Material& m, const Respon
   return out;
 }
 
-Prepared Prepare(const Material& m, const Lighting& lighting, const ResponseSet& r) {
+Prepared Prepare(const Material& m, const Lighting& lighting, const ResponseSet& r,
+                 const Camera& camera) {
   Prepared p;
   for (const Light& light : lighting.lights) {
-    p.lights.push_back({&light, MakeLampOperators(r, light.spd, m.basis),
-                        LampNormalisation(r, light.spd)});
+    PreparedLight pl;
+    pl.light = &light;
+    pl.ops = MakeLampOperators(r, light.spd, m.basis);
+    pl.k = LampNormalisation(r, light.spd);
+    const Eigen::Vector3d v = camera.ToViewer(Eigen::Vector3d::Zero());
+    const Eigen::Vector3d h = light.direction + v;
+    if (camera.orthographic() && light.kind == LightKind::kDirectional && h.norm() > 1e-9) {
+      pl.fixed_bisector = true;
+      pl.bisector = h.normalized();
+      pl.cos_theta_q = std::clamp(pl.bisector.dot(light.direction), 0.0, 1.0);
+      pl.fresnel = FresnelDielectric(pl.cos_theta_q, m.lobe.refractive_index);
+    }
+    p.lights.push_back(pl);
   }
   if (lighting.ambient.level > 0.0) {
     p.ambient = &lighting.ambient;
@@ -150,7 +190,7 @@ Result<imaging::ImageF> Render(const Canvas& canvas, const Material& material,
   for (const auto& b : material.basis) {
     if (!b.AllFinite()) return MakeError(ErrorCode::kOutOfRange, "NaN/Inf", "archive basis");
   }
-  const Prepared prep = Prepare(material, lighting, response);
+  const Prepared prep = Prepare(material, lighting, response, camera);
   const int w = camera.width_px(), h = camera.height_px(), ss = options.supersample;
   imaging::ImageF out(w, h, 3, 0.0f);
   std::atomic<bool> non_finite{false};

@@ -97,16 +97,22 @@ std::vector<uint16_t> Quantise(const imaging::ImageF& image, OutputSpace space, 
   return q;
 }
 
-Status WriteRender(const imaging::ImageF& image, const fs::path& path,
-                   const WriteOptions& options) {
-  IMPASTO_RETURN_IF_ERROR(CheckFinite(image, path));
+Status ValidateRenderPath(const fs::path& path) {
   const std::string ext = Lower(path.extension().string());
-  const bool png = ext == ".png", tiff = ext == ".tif" || ext == ".tiff", exr = ext == ".exr";
-  if (!png && !tiff && !exr) {
+  if (ext != ".png" && ext != ".tif" && ext != ".tiff" && ext != ".exr") {
     return MakeError(ErrorCode::kUnsupported,
                      "unknown output format '" + ext + "' (use .png, .tif, .tiff or .exr)",
                      path.string());
   }
+  return OkStatus();
+}
+
+Status WriteRender(const imaging::ImageF& image, const fs::path& path,
+                   const WriteOptions& options) {
+  IMPASTO_RETURN_IF_ERROR(ValidateRenderPath(path));
+  IMPASTO_RETURN_IF_ERROR(CheckFinite(image, path));
+  const std::string ext = Lower(path.extension().string());
+  const bool png = ext == ".png", exr = ext == ".exr";
   if (png && options.png_bits != 8 && options.png_bits != 16) {
     return MakeError(ErrorCode::kInvalidArgument, "PNG depth must be 8 or 16", "--bits");
   }
@@ -129,10 +135,14 @@ Status WriteRender(const imaging::ImageF& image, const fs::path& path,
     const std::vector<uint16_t> q = Quantise(image, options.space, bits);
     OIIO::ImageSpec spec =
         SpecFor(image, bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8, options, true);
-    if (tiff) spec.attribute("compression", "zip");
-    IMPASTO_RETURN_IF_ERROR(WriteOne(out.get(), atomic.temp_path(), path, spec,
-                                     OIIO::TypeDesc::UINT16, q.data(),
-                                     OIIO::ImageOutput::Create));
+    if (!png) spec.attribute("compression", "zip");
+    // Hand OIIO the codes in the file's own type: it would rescale 16-bit codes to 8 bits.
+    std::vector<uint8_t> narrow(q.begin(), bits == 8 ? q.end() : q.begin());
+    IMPASTO_RETURN_IF_ERROR(WriteOne(
+        out.get(), atomic.temp_path(), path, spec,
+        bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16,
+        bits == 8 ? static_cast<const void*>(narrow.data()) : static_cast<const void*>(q.data()),
+        OIIO::ImageOutput::Create));
   }
   if (!out->close()) {
     return MakeError(ErrorCode::kIo, "close failed: " + out->geterror(), path.string());

@@ -29,6 +29,10 @@ Status WriteAnimation(const std::vector<imaging::ImageF>& frames,
                       const std::filesystem::path& path, const WriteOptions& options,
                       double frames_per_second);
 
+// Checks that `path` names a format WriteRender writes (.png, .tif, .tiff, .exr), so callers
+// can refuse before rendering.
+Status ValidateRenderPath(const std::filesystem::path& path);
+
 // Quantises linear values to 8 or 16 bits with the space's transfer.  Exposed for tests.
 std::vector<uint16_t> Quantise(const imaging::ImageF& image, OutputSpace space, int bits);
 

@@ -8,32 +8,6 @@ namespace impasto::render {
 
 namespace {
 
-// Möller–Trumbore: returns the barycentrics (b1, b2) of the hit on triangle (p0, p1, p2) and
-// the ray parameter t; false when parallel (|det| tiny), outside, or behind the origin.
-bool IntersectTriangle(const Ray& ray, const Eigen::Vector3d& p0, const Eigen::Vector3d& p1,
-                       const Eigen::Vector3d& p2, double* b1, double* b2, double* t) {
-  const Eigen::Vector3d e1 = p1 - p0;
-  const Eigen::Vector3d e2 = p2 - p0;
-  const Eigen::Vector3d p = ray.direction.cross(e2);
-  const double det = e1.dot(p);
-  if (std::abs(det) < 1e-12 * e1.norm() * e2.norm()) return false;
-  const double inv = 1.0 / det;
-  const Eigen::Vector3d s = ray.origin_mm - p0;
-  const double a = s.dot(p) * inv;
-  // A tiny tolerance so the shared diagonal and the outer edges never leave a crack.
-  constexpr double kEdge = 1e-12;
-  if (a < -kEdge || a > 1.0 + kEdge) return false;
-  const Eigen::Vector3d q = s.cross(e1);
-  const double b = ray.direction.dot(q) * inv;
-  if (b < -kEdge || a + b > 1.0 + kEdge) return false;
-  const double tt = e2.dot(q) * inv;
-  if (tt <= 0.0) return false;
-  *b1 = a;
-  *b2 = b;
-  *t = tt;
-  return true;
-}
-
 }  // namespace
 
 Result<Canvas> Canvas::FromArchive(const archive::Archive& a) {
@@ -100,27 +74,41 @@ Result<Canvas> Canvas::FromArchive(const archive::Archive& a) {
   const double hw = c.width_mm_ / 2, hh = c.height_mm_ / 2;
   c.corners_mm_ = {Eigen::Vector3d(-hw, hh, 0), Eigen::Vector3d(hw, hh, 0),
                    Eigen::Vector3d(hw, -hh, 0), Eigen::Vector3d(-hw, -hh, 0)};
+  const int tri[2][3] = {{0, 1, 2}, {0, 2, 3}};
+  for (int k = 0; k < 2; ++k) {
+    const Eigen::Vector3d& p0 = c.corners_mm_[static_cast<size_t>(tri[k][0])];
+    const Eigen::Vector3d e1 = c.corners_mm_[static_cast<size_t>(tri[k][1])] - p0;
+    const Eigen::Vector3d e2 = c.corners_mm_[static_cast<size_t>(tri[k][2])] - p0;
+    const Eigen::Vector3d n = e1.cross(e2);
+    c.plane_normal_ = n.normalized();
+    // b1 = ((q × e2)·n) / ((e1 × e2)·n) = q·(e2 × n)/|n|², b2 = q·(n × e1)/|n|².
+    c.triangles_[static_cast<size_t>(k)] = {p0, e2.cross(n) / n.squaredNorm(),
+                                            n.cross(e1) / n.squaredNorm()};
+  }
   return c;
 }
 
 bool Canvas::Intersect(const Ray& ray, Hit* hit) const {
-  double b1 = 0, b2 = 0, t = 0;
-  // Triangle (0,1,2): uv(0)=(0,0), uv(1)=(1,0), uv(2)=(1,1).
-  if (IntersectTriangle(ray, corners_mm_[0], corners_mm_[1], corners_mm_[2], &b1, &b2, &t)) {
-    hit->u = b1 + b2;
-    hit->v = b2;
-  } else if (IntersectTriangle(ray, corners_mm_[0], corners_mm_[2], corners_mm_[3], &b1, &b2,
-                               &t)) {
-    // Triangle (0,2,3): uv(2)=(1,1), uv(3)=(0,1).
-    hit->u = b1;
-    hit->v = b1 + b2;
-  } else {
-    return false;
+  const double denom = plane_normal_.dot(ray.direction);
+  if (std::abs(denom) < 1e-12) return false;  // parallel to the canvas
+  const double t = plane_normal_.dot(triangles_[0].p0 - ray.origin_mm) / denom;
+  if (!(t > 0.0)) return false;  // behind the ray's origin
+  const Eigen::Vector3d p = ray.origin_mm + t * ray.direction;
+  // A tiny tolerance so the shared diagonal and the outer edges never leave a crack.
+  constexpr double kEdge = 1e-12;
+  for (int k = 0; k < 2; ++k) {
+    const TrianglePrecomp& tri = triangles_[static_cast<size_t>(k)];
+    const Eigen::Vector3d q = p - tri.p0;
+    const double b1 = tri.g1.dot(q), b2 = tri.g2.dot(q);
+    if (b1 < -kEdge || b2 < -kEdge || b1 + b2 > 1.0 + kEdge) continue;
+    // Texture coordinates from the vertices' (u, v): triangle 0 = (0,0),(1,0),(1,1);
+    // triangle 1 = (0,0),(1,1),(0,1).
+    hit->u = std::clamp(k == 0 ? b1 + b2 : b1, 0.0, 1.0);
+    hit->v = std::clamp(k == 0 ? b2 : b1 + b2, 0.0, 1.0);
+    hit->point_mm = p;
+    return true;
   }
-  hit->u = std::clamp(hit->u, 0.0, 1.0);
-  hit->v = std::clamp(hit->v, 0.0, 1.0);
-  hit->point_mm = ray.origin_mm + t * ray.direction;
-  return true;
+  return false;
 }
 
 bool Canvas::Sample(double u, double v, SurfaceSample* out) const {

@@ -45,8 +45,9 @@ class Canvas {
   int width_px() const { return width_; }
   int height_px() const { return height_; }
 
-  // Ray against the quad's two triangles (Möller & Trumbore 1997, "Fast, minimum storage
-  // ray–triangle intersection").  Front or back face alike; false when it misses.
+  // Ray against the quad's two triangles: the ray meets their common plane, then the
+  // barycentric coordinates decide which triangle holds the point (Badouel 1990).  Front or
+  // back face alike; false when it misses.
   bool Intersect(const Ray& ray, Hit* hit) const;
 
   // Bilinear interpolation of the archive planes at (u, v), over the valid texels only
@@ -71,6 +72,14 @@ class Canvas {
   // The quad's corners (mm): 0 = top-left (u=0,v=0), 1 = top-right, 2 = bottom-right,
   // 3 = bottom-left; triangles (0,1,2) and (0,2,3).
   std::array<Eigen::Vector3d, 4> corners_mm_;
+  // Per triangle, for the plane-then-barycentrics test (Badouel 1990, "An efficient
+  // ray-polygon intersection", Graphics Gems I): vertex 0, and the dual vectors g1, g2 with
+  // b1 = g1·(P − p0), b2 = g2·(P − p0).  Both triangles share the plane normal.
+  struct TrianglePrecomp {
+    Eigen::Vector3d p0, g1, g2;
+  };
+  std::array<TrianglePrecomp, 2> triangles_;
+  Eigen::Vector3d plane_normal_{0, 0, 1};
 };
 
 }  // namespace impasto::render

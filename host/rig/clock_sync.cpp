@@ -7,7 +7,9 @@ namespace impasto::rig {
 namespace {
 constexpr size_t kMaxSamples = 32;          // 8 s of heartbeats at 250 ms
 constexpr double kMinSpanTicks = 1e6;       // fit a rate only over >= 1 s of MCU time
-constexpr double kMaxRateError = 1000e-6;   // a crystal is within 100 ppm; 1000 ppm is a bug
+// A crystal is within 100 ppm, the STM32's HSI fallback within 1 % (DS8626 table 33), an
+// emulator's time within about 10 %; beyond 20 % the samples are wrong, not the clock.
+constexpr double kMaxRateError = 0.2;
 }  // namespace
 
 void ClockSync::Reset() {
@@ -77,7 +79,7 @@ std::optional<int64_t> ClockSync::ToHostUs(uint32_t ticks) const {
 
 double ClockSync::RateErrorPpm() const {
   double nominal = 1e6 / nominal_hz_;
-  return (us_per_tick_ / nominal - 1.0) * 1e6;
+  return (nominal / us_per_tick_ - 1.0) * 1e6;  // > 0: the MCU counts fast
 }
 
 }  // namespace impasto::rig

@@ -23,7 +23,8 @@ class ClockSync {
   // Host steady-clock microseconds at which the MCU clock read `ticks`; nullopt before the
   // first sample.
   std::optional<int64_t> ToHostUs(uint32_t ticks) const;
-  // Fitted MCU rate relative to nominal, in parts per million (0 until samples span 1 s).
+  // Fitted MCU tick rate's error against nominal in ppm, > 0 when the MCU counts fast (0 until
+// the samples span 1 s).
   double RateErrorPpm() const;
   // Half the best round trip seen: the bound on a single sample's offset error.
   int64_t UncertaintyUs() const { return best_rtt_us_ < 0 ? -1 : best_rtt_us_ / 2; }

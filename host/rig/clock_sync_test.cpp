@@ -17,7 +17,7 @@ TEST(ClockSync, ExtendUnwrapsAcrossTheThirtyTwoBitBoundary) {
 }
 
 TEST(ClockSync, RecoversOffsetAndRateWithinTheRoundTripBound) {
-  const double ppm = 50.0;  // a slow MCU crystal, within a typical +-100 ppm part
+  const double ppm = 50.0;  // a fast MCU crystal, within a typical +-100 ppm part
   const int64_t h0 = 1'000'000'000;
   const uint32_t t0 = 0xFFF00000u;  // wraps during the run
   ClockSync c;

@@ -17,6 +17,7 @@ int64_t HostNowUs() {
 }
 
 RigClient::Impl::Impl(RigOptions options) : options_(std::move(options)) {
+  heartbeat_ = options_.heartbeat;
   stats_.rto_ms = static_cast<double>(options_.initial_rto.count());
 }
 
@@ -74,6 +75,16 @@ Result<impasto_frame> RigClient::Impl::Command(uint8_t msg_id, const uint8_t* pa
                                                bool* first_try) {
   const char* name = impasto_msg_name(msg_id);
   std::string what = name ? name : "message";
+  if (msg_id != IMPASTO_MSG_IDENTIFY && msg_id != IMPASTO_MSG_GET_STATUS) {
+    // After an MCU reset or a reconnect the controller refuses everything until a new
+    // IDENTIFY: do it now, on the caller's thread, rather than fail this command.
+    bool need;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      need = need_identify_;
+    }
+    if (need) IMPASTO_RETURN_IF_ERROR(Identify());
+  }
   uint8_t seq;
   {
     std::unique_lock<std::mutex> lock(mu_);
@@ -246,13 +257,10 @@ void RigClient::Impl::SupervisorLoop() {
     }
     if (identify) {
       // After a reconnect or an MCU reset: a new session; a failure is retried next period.
-      if (Identify().ok()) {
-        std::lock_guard<std::mutex> lock(mu_);
-        need_identify_ = false;
-      }
+      [[maybe_unused]] auto r = Identify();
       continue;
     }
-    if (options_.heartbeat) {
+    if (heartbeat_) {
       [[maybe_unused]] auto r = Heartbeat();
     }
   }

@@ -37,6 +37,7 @@ class RigClient::Impl {
   std::optional<int64_t> McuToHostUs(uint32_t ticks) const;
   Identity identity() const;
   bool connected() const { return connected_.load(); }
+  void SetHeartbeat(bool enabled) { heartbeat_ = enabled; }
 
  private:
   struct Pending {
@@ -72,6 +73,7 @@ class RigClient::Impl {
   std::shared_ptr<Transport> transport_;
   std::atomic<bool> connected_{false};
   std::atomic<bool> stop_{false};
+  std::atomic<bool> heartbeat_{true};
   std::mutex stop_mu_;
   std::condition_variable stop_cv_;
   std::thread reader_;

@@ -47,6 +47,12 @@ Result<Identity> RigClient::Impl::Identify() {
                   impasto_schema_hash());
     return MakeError(ErrorCode::kProtocol, msg, options_.port);
   }
+  if (r.tick_hz == 0 || r.lamp_count != IMPASTO_LAMP_COUNT) {
+    return MakeError(ErrorCode::kProtocol,
+                     "controller reports tick_hz " + std::to_string(r.tick_hz) + " and " +
+                     std::to_string(r.lamp_count) + " lamps; expected a nonzero rate and " +
+                     std::to_string(IMPASTO_LAMP_COUNT), options_.port);
+  }
   Identity id{r.protocol_version, r.schema_hash, r.tick_hz, r.firmware_version,
               r.lamp_count, r.max_steps, r.board};
   {
@@ -58,6 +64,7 @@ Result<Identity> RigClient::Impl::Identify() {
   IMPASTO_ASSIGN_OR_RETURN(ControllerStatus s, Status_());
   std::lock_guard<std::mutex> lock(mu_);
   expected_event_seq_ = s.next_event_seq;
+  need_identify_ = false;
   return id;
 }
 
@@ -170,6 +177,11 @@ Result<std::unique_ptr<RigClient>> RigClient::Connect(const RigOptions& options)
   auto impl = std::make_unique<Impl>(options);
   IMPASTO_RETURN_IF_ERROR(impl->Open());
   IMPASTO_RETURN_IF_ERROR(impl->Identify());
+  if (options.heartbeat) {
+    // Arm the controller now rather than one heartbeat period later, so a command issued
+    // right after Connect may light lamps; this also gives the clock sync its first sample.
+    IMPASTO_RETURN_IF_ERROR(impl->Heartbeat());
+  }
   return std::unique_ptr<RigClient>(new RigClient(std::move(impl)));
 }
 
@@ -255,6 +267,7 @@ std::optional<int64_t> RigClient::McuToHostUs(uint32_t ticks) const {
 }
 Identity RigClient::identity() const { return impl_->identity(); }
 bool RigClient::connected() const { return impl_->connected(); }
+void RigClient::SetHeartbeat(bool enabled) { impl_->SetHeartbeat(enabled); }
 
 std::string DescribeStatus(const ControllerStatus& s) {
   char buf[256];

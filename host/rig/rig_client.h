@@ -26,9 +26,11 @@ struct RigOptions {
   std::string port;  // "/dev/ttyACM0", "unix:PATH", "tcp:HOST:PORT"
   size_t window = 4;  // commands in flight; the firmware caches 8 replies
   std::chrono::milliseconds initial_rto{200};
-  std::chrono::milliseconds min_rto{20};
+  // 50 ms floor: a 115200 baud link moves a 72-byte frame in 6 ms each way, and an MCU or
+  // emulator can stall briefly; 8 tries with doubling give up after about 7 s.
+  std::chrono::milliseconds min_rto{50};
   std::chrono::milliseconds max_rto{2000};
-  int max_attempts = 6;
+  int max_attempts = 8;
   bool heartbeat = true;  // off: the controller disarms and will not light lamps
   std::chrono::milliseconds heartbeat_period{250};  // the firmware allows 4 missed
   bool reconnect = true;
@@ -120,6 +122,10 @@ class RigClient {
   Result<LampDose> GetDose(int lamp);
   // One HEARTBEAT/CLOCK round trip (the supervisor sends these on its own too).
   Result<uint32_t> Heartbeat();
+
+  // Pauses or resumes the supervisor's heartbeats.  Paused, the controller shuts down any
+  // lit lamp after 4 missed periods: tests use it to play a dead host.
+  void SetHeartbeat(bool enabled);
 
   std::optional<RigEvent> PollEvent();
   std::optional<RigEvent> WaitEvent(std::chrono::milliseconds timeout);

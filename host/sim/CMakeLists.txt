@@ -9,11 +9,17 @@ impasto_library(impasto_sim
     simulate.cpp
     calib_scenes.cpp
     sphere_scene.cpp
-  DEPS impasto_common impasto_spectral impasto_imaging Eigen3::Eigen TBB::tbb
+    output.cpp
+    truth.cpp
+  DEPS impasto_common impasto_spectral impasto_imaging Eigen3::Eigen TBB::tbb fmt::fmt
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
 impasto_test(impasto_sim_test
   SOURCES
     rng_test.cpp
-  DEPS impasto_sim
+    simulate_test.cpp
+    painting_test.cpp
+    truth_test.cpp
+    calib_scenes_test.cpp
+  DEPS impasto_sim nlohmann_json::nlohmann_json
   TIMEOUT 60)

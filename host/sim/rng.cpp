@@ -1,5 +1,6 @@
 #include "sim/rng.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <numbers>
@@ -58,15 +59,28 @@ double Rng::Normal() {
     has_spare_ = false;
     return spare_normal_;
   }
-  const double r = std::sqrt(-2.0 * std::log(Uniform()));
-  const double a = 2.0 * std::numbers::pi * Uniform();
-  spare_normal_ = r * std::sin(a);
+  // Marsaglia's polar method (Marsaglia & Bray 1964): two independent normals per accepted
+  // point of the unit disc, one log and one sqrt, no trigonometry.
+  double u, v, s;
+  do {
+    u = 2.0 * Uniform() - 1.0;
+    v = 2.0 * Uniform() - 1.0;
+    s = u * u + v * v;
+  } while (s >= 1.0 || s == 0.0);
+  const double f = std::sqrt(-2.0 * std::log(s) / s);
+  spare_normal_ = v * f;
   has_spare_ = true;
-  return r * std::cos(a);
+  return u * f;
 }
 
 int64_t Rng::Poisson(double mean) {
   if (!(mean > 0.0)) return 0;
+  if (mean >= kPoissonNormalAbove) {
+    // Normal approximation N(μ, μ) rounded to an integer: its skewness error is 1/√μ ≤ 0.03
+    // and its excess-kurtosis error 1/μ ≤ 0.001, far below what a 9-frame stack can detect,
+    // at a tenth of the cost of PTRS (24 MP stacks draw over 10^9 of these).
+    return static_cast<int64_t>(std::max(0.0, std::nearbyint(mean + std::sqrt(mean) * Normal())));
+  }
   if (mean < 10.0) {
     // Inversion by sequential search (Devroye 1986, §X.3.3): P(0) = e^−μ,
     // P(k) = P(k−1)·μ/k; exact, and cheap for small μ.

@@ -36,9 +36,10 @@ class Rng {
   uint64_t NextU64();
   // Uniform on the open interval (0, 1): never 0, so log() is safe.
   double Uniform();
-  // Standard normal by the Box–Muller transform (one value per call; the second is kept).
+  // Standard normal by Marsaglia's polar method (one value per call; the second is kept).
   double Normal();
-  // Poisson(mean) variate; exact for all mean ≥ 0 (see rng.cpp for the algorithms).
+  // Poisson(mean) variate: exact below kPoissonNormalAbove (inversion, then Hörmann's PTRS),
+  // the normal approximation above (see rng.cpp).
   int64_t Poisson(double mean);
 
  private:
@@ -46,6 +47,8 @@ class Rng {
   double spare_normal_ = 0.0;
   bool has_spare_ = false;
 };
+
+inline constexpr double kPoissonNormalAbove = 1000.0;
 
 // ln k! for k ≥ 0: a table below 16, Stirling's series above (absolute error < 1e-12).
 double LogFactorial(int64_t k);

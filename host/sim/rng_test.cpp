@@ -28,12 +28,13 @@ void CheckPoissonMoments(double mu, uint64_t seed) {
   EXPECT_NEAR(var, mu, 5.0 * std::sqrt((mu + 2.0 * mu * mu) / n)) << "mu=" << mu;
 }
 
-TEST(Rng, PoissonMomentsMatchAcrossBothAlgorithms) {
+TEST(Rng, PoissonMomentsMatchInEveryBranch) {
   CheckPoissonMoments(0.7, 1);     // inversion branch
   CheckPoissonMoments(9.5, 2);     // inversion branch, near the switch
   CheckPoissonMoments(10.5, 3);    // PTRS branch, near the switch
   CheckPoissonMoments(350.0, 4);
-  CheckPoissonMoments(30000.0, 5);
+  CheckPoissonMoments(999.0, 6);    // PTRS just below the normal approximation
+  CheckPoissonMoments(30000.0, 5);  // normal approximation
 }
 
 TEST(Rng, PoissonSmallMeanProbabilitiesMatchTheMassFunction) {

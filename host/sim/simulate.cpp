@@ -90,8 +90,11 @@ Status RenderPainting(Simulation* sim) {
         const Eigen::Vector3d v = ViewAtPoint(c.camera_distance_mm, pos);
         const render::TsGeometry g = render::ComputeTsGeometry(n.normalized(), la.l, v);
         const double diffuse = render::LambertFactor(g);
+        // Beyond φ = 6γ, D(φ, γ) < exp(−36 ln 2) ≈ 1.5e-11 (eq. 11): skip the lobe there.
         const double specular =
-            render::TsSpecularFactor(g, c.gamma_rad, c.beta, c.refractive_index);
+            g.phi_rad < 6.0 * c.gamma_rad
+                ? render::TsSpecularFactor(g, c.gamma_rad, c.beta, c.refractive_index)
+                : 0.0;
         const auto& d = paint_rgb[p.region.at(x, y)];
         double amb[3];
         ambient_term(x, y, amb);

@@ -9,7 +9,6 @@ impasto_library(impasto_spectral
     table.cpp
     library.cpp
     colorimetry.cpp
-    delta_e.cpp
     rgb.cpp
     cct_illuminants.cpp
   DEPS impasto_common Eigen3::Eigen
@@ -19,13 +18,12 @@ impasto_test(impasto_spectral_test
   SOURCES
     spectrum_test.cpp
     library_test.cpp
-    resample_test.cpp
     table_test.cpp
-    delta_e_test.cpp
     golden_test.cpp
     colorimetry_test.cpp
     rgb_test.cpp
     cct_illuminants_test.cpp
+    rawtoaces_test.cpp
     test_util.cpp
-  DEPS impasto_spectral
+  DEPS impasto_spectral nlohmann_json::nlohmann_json
   TIMEOUT 60)

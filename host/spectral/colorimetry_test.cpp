@@ -1,8 +1,11 @@
 #include <cmath>
+#include <numbers>
 
 #include <gtest/gtest.h>
 
+#include "spectral/chromaticity.h"
 #include "spectral/colour.h"
+#include "spectral/test_util.h"
 
 namespace impasto::spectral {
 namespace {
@@ -66,13 +69,83 @@ TEST(Tristimulus, PerfectDiffuserHasYOneAndScalesLinearly) {
 }
 
 // Equal-energy E has chromaticity (1/3, 1/3) by construction of the CMFs over 360-830 nm;
-// on 400-700 nm the truncated tails move it by < 0.001 (measured 0.0003 in x and y).
+// on 400-700 nm the truncated tails move it by < 0.001 (measured with colour-science on the
+// same grid: x 0.33332, y 0.33383).
 TEST(Tristimulus, EqualEnergyWhiteIsNearOneThird) {
   auto cmfs = LoadObserver();
   ASSERT_TRUE(cmfs.ok());
   const Eigen::Vector3d xyy = XyzToXyy(WhitePoint(Spectrum::Constant(1.0), *cmfs));
   EXPECT_NEAR(xyy[0], 1.0 / 3.0, 1e-3);
   EXPECT_NEAR(xyy[1], 1.0 / 3.0, 1e-3);
+}
+
+// Closed forms: (a*, b*) = (3, 4) has C* = 5 and h = atan2(4, 3) = 53.1301°; (-1, -1) is in
+// the third quadrant at 225°.  Round trip to 1e-12.
+TEST(Lch, MatchesClosedFormsAndRoundTrips) {
+  const Eigen::Vector3d lch = LabToLch(Lab(50, 3, 4));
+  EXPECT_NEAR(lch[1], 5.0, 1e-12);
+  EXPECT_NEAR(lch[2], std::atan2(4.0, 3.0) * 180.0 / std::numbers::pi, 1e-12);
+  EXPECT_NEAR(LabToLch(Lab(50, -1, -1))[2], 225.0, 1e-12);
+  EXPECT_EQ(LabToLch(Lab(50, 0, 0))[2], 0.0);
+  EXPECT_NEAR((LchToLab(LabToLch(Lab(30, -20, 7))) - Lab(30, -20, 7)).norm(), 0.0, 1e-12);
+}
+
+TEST(DeltaE1976, IsEuclidean) {
+  EXPECT_NEAR(DeltaE1976(Lab(50, 0, 0), Lab(53, 4, 0)), 5.0, 1e-12);
+}
+
+// CIE 15:2004 Table T.3: D65 (2°) has u' = 0.1978, v' = 0.4683 (4 decimals: tolerance 1e-4).
+TEST(UvPrime, D65WhiteMatchesTheCieTable) {
+  const Eigen::Vector2d uv = XyzToUvPrime(WhiteD65());
+  EXPECT_NEAR(uv[0], 0.1978, 1e-4);
+  EXPECT_NEAR(uv[1], 0.4683, 1e-4);
+  EXPECT_TRUE(XyzToUvPrime(Xyz::Zero()).allFinite());
+}
+
+// McCamy (1992) on the CIE chromaticities of A (0.44758, 0.40745; 2856 K) and D65 (0.31272,
+// 0.32903; 6504 K): McCamy's stated accuracy near the locus is about 2 K at these points.
+TEST(CctFromXyMcCamy, RecoversTheCctOfAAndD65) {
+  auto a = CctFromXyMcCamy(0.44758, 0.40745);
+  auto d65 = CctFromXyMcCamy(0.31272, 0.32903);
+  ASSERT_TRUE(a.ok() && d65.ok());
+  EXPECT_NEAR(*a, 2856.0, 2.0);
+  EXPECT_NEAR(*d65, 6504.0, 2.0);
+  EXPECT_FALSE(CctFromXyMcCamy(0.3, 0.1858).ok());
+}
+
+// The 34 pairs of Sharma, Wu & Dalal (2005) Table 1 (calibration/data/golden/
+// ciede2000_sharma2005.csv, typed from the paper).  The paper prints ΔE00 to 4 decimals, so a
+// correct implementation is within half a unit of the last digit: tolerance 5e-5 (+1e-9 for
+// the decimal representation).  Pairs 7-8 and 13-14 test hue-angle conventions (achromatic
+// hue 0, the 180° tie); 17-24 the RT term and the hue mean across 0°/360°.
+TEST(DeltaE2000, MatchesAll34SharmaWuDalalPairs) {
+  const auto golden = testing::ReadGolden("golden/ciede2000_sharma2005.csv");
+  ASSERT_EQ(golden.rows.size(), 34u);
+  for (const std::string& pair : golden.row_names) {
+    const auto& r = golden.rows.at(pair);
+    const Lab a(r[0], r[1], r[2]), b(r[3], r[4], r[5]);
+    EXPECT_NEAR(DeltaE2000(a, b), r[6], 5e-5 + 1e-9) << "pair " << pair;
+  }
+}
+
+// ΔE00 is symmetric in its arguments (the formula uses means and absolute hue differences;
+// the tie rule keeps pair 14 symmetric too) and zero for identical colours.  Tolerance 1e-12.
+TEST(DeltaE2000, IsSymmetricAndZeroOnTheDiagonal) {
+  const auto golden = testing::ReadGolden("golden/ciede2000_sharma2005.csv");
+  for (const std::string& pair : golden.row_names) {
+    const auto& r = golden.rows.at(pair);
+    const Lab a(r[0], r[1], r[2]), b(r[3], r[4], r[5]);
+    EXPECT_NEAR(DeltaE2000(a, b), DeltaE2000(b, a), 1e-12) << "pair " << pair;
+    EXPECT_EQ(DeltaE2000(a, a), 0.0);
+  }
+}
+
+// Between greys only the lightness term is left: ΔE00 = |ΔL*| / S_L with
+// S_L = 1 + 0.015 (L̄ - 50)² / √(20 + (L̄ - 50)²) (eq. 18), closed form; tolerance 1e-12.
+TEST(DeltaE2000, GreysDifferOnlyByTheLightnessTerm) {
+  EXPECT_NEAR(DeltaE2000(Lab(49, 0, 0), Lab(51, 0, 0)), 2.0, 1e-12);  // L̄ = 50: S_L = 1
+  const double s_l = 1.0 + 0.015 * 2.25 / std::sqrt(22.25);         // L̄ = 51.5
+  EXPECT_NEAR(DeltaE2000(Lab(50, 0, 0), Lab(53, 0, 0)), 3.0 / s_l, 1e-12);
 }
 
 }  // namespace

@@ -12,14 +12,15 @@
 namespace impasto::spectral {
 namespace {
 
-// ColorChecker (N Ohta) under D65 and A, CIE 1931 2°, the canonical grid.  Both sides form the
+// ColorChecker (N Ohta) under D65 and A, CIE 1931 2° (and 10°), the canonical grid.  Both sides form the
 // same 61-term sums from the same table values, so they agree to summation-order rounding;
 // tolerances: XYZ 1e-10, L*a*b* 1e-8 (L* ~ 116·Y^(1/3) amplifies by < 100), RGB 1e-9.  A grid
 // shifted by one sample or a trapezoid instead of the CIE sum moves XYZ by ~1e-3.
-void CheckColorChecker(const char* illuminant_name, const char* golden_file) {
+void CheckColorChecker(const char* illuminant_name, const char* golden_file,
+                       Observer observer = Observer::kCie1931_2deg) {
   const auto golden = testing::ReadGolden(golden_file);
   ASSERT_EQ(golden.rows.size(), 24u);
-  auto cmfs = LoadObserver(Observer::kCie1931_2deg);
+  auto cmfs = LoadObserver(observer);
   auto illuminant = LoadIlluminant(illuminant_name);
   auto checker = LoadReflectanceSet("colorchecker");
   ASSERT_TRUE(cmfs.ok() && illuminant.ok() && checker.ok());
@@ -54,6 +55,12 @@ TEST(GoldenColorChecker, XyzLabAndSrgbUnderD65MatchColourScience) {
 
 TEST(GoldenColorChecker, XyzLabAndSrgbUnderAMatchColourScience) {
   CheckColorChecker("A", "golden/colorchecker_A_2deg.csv");
+}
+
+// The same with the CIE 1964 10° observer (the RGB columns are only a computation check:
+// sRGB is defined for the 2° observer).
+TEST(GoldenColorChecker, TenDegreeObserverUnderD65MatchesColourScience) {
+  CheckColorChecker("D65", "golden/colorchecker_D65_10deg.csv", Observer::kCie1964_10deg);
 }
 
 // Sprague interpolation of 10 nm tables (380-730 interior, 400-720 with the CIE 167 boundary

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/paths.h"
+#include "spectral/camera_response.h"
 #include "spectral/csv.h"
 #include "spectral/data_files.h"
 
@@ -27,7 +28,9 @@ std::string Lower(std::string_view s) {
 }
 
 bool LooksLikePath(std::string_view s) {
-  return s.find('/') != std::string_view::npos || Lower(s).ends_with(".csv");
+  std::error_code ec;
+  return s.find('/') != std::string_view::npos || Lower(s).ends_with(".csv") ||
+         fs::is_regular_file(fs::path(s), ec);
 }
 
 Result<Spectrum> Column(const SpectralTable& table, std::string_view name) {
@@ -54,15 +57,17 @@ std::vector<IlluminantFile> IlluminantFiles() {
   return out;
 }
 
-// Equal-energy illuminant E: 100 at every wavelength (CIE 15:2004 §3.1 note on E).
+// The equal-energy illuminant E is constant; 100 puts it on the scale of the other relative
+// SPDs (100 at 560 nm).
 constexpr double kEqualEnergyValue = 100.0;
 
-Result<Spectrum> SingleSpectrum(const SpectralTable& table, std::string_view what) {
+Result<Spectrum> SingleSpectrum(const SpectralTable& table, std::string_view what,
+                                std::string_view path) {
   if (table.size() != 1) {
     return MakeError(ErrorCode::kParse,
                      fmt::format("{} file must hold exactly one spectrum, found {}", what,
                                  table.size()),
-                     table.name());
+                     std::string(path));
   }
   return table.at(0);
 }
@@ -83,7 +88,8 @@ std::vector<CameraEntry> CameraEntries() {
     Result<std::string> text = ReadFileBytes(p);
     if (!text.ok()) continue;
     const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-    if (j.is_discarded() || !j.is_object() || !j.contains("name") || !j["name"].is_string()) {
+    if (j.is_discarded() || !j.is_object() || !j.contains("name") || !j["name"].is_string() ||
+        j.value("kind", "") != "camera") {
       continue;
     }
     out.push_back({j["name"].get<std::string>(), p.parent_path() / p.stem()});
@@ -144,7 +150,7 @@ Result<Spectrum> LoadIlluminant(std::string_view name_or_path) {
   }
   if (LooksLikePath(name_or_path)) {
     IMPASTO_ASSIGN_OR_RETURN(SpectralTable table, LoadSpectralTable(fs::path(name_or_path)));
-    return SingleSpectrum(table, "an illuminant");
+    return SingleSpectrum(table, "an illuminant", name_or_path);
   }
   std::string known;
   for (const std::string& n : IlluminantNames()) known += (known.empty() ? "" : ", ") + n;
@@ -193,6 +199,25 @@ Result<SpectralTable> LoadReflectanceSet(std::string_view name_or_path) {
                                "rawtoaces190, or a CSV path",
                                name_or_path),
                    "reflectance set");
+}
+
+Eigen::Vector3d CameraResponse(const Spectrum& reflectance, const Spectrum& illuminant,
+                               const CameraSensitivities& camera) {
+  const Spectrum stimulus = reflectance * illuminant;
+  return Eigen::Vector3d(Integrate(stimulus, camera.rgb[0]), Integrate(stimulus, camera.rgb[1]),
+                         Integrate(stimulus, camera.rgb[2]));
+}
+
+Eigen::Matrix3d ResponseMatrix(const std::array<Spectrum, 3>& basis, const Spectrum& illuminant,
+                               const CameraSensitivities& camera) {
+  Eigen::Matrix3d h;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      h(i, j) = Integrate(illuminant, basis[static_cast<size_t>(j)],
+                          camera.rgb[static_cast<size_t>(i)]);
+    }
+  }
+  return h;
 }
 
 }  // namespace impasto::spectral

@@ -1,10 +1,15 @@
 #include "spectral/library.h"
 
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
 
 #include <gtest/gtest.h>
 
+#include "common/paths.h"
+#include "spectral/camera_response.h"
 #include "spectral/colour.h"
+#include "spectral/test_util.h"
 
 namespace impasto::spectral {
 namespace {
@@ -53,7 +58,8 @@ TEST(LoadIlluminant, IsCaseInsensitiveAndUnknownNamesListWhatExists) {
 }
 
 // CIE 15:2004 Table T.3: the 2° white of D65 is (95.047, 100, 108.883) from the full 5 nm
-// table 300-830 nm; truncating to 400-700 nm moves it by under 0.2 % (measured 0.0009 in x/z).
+// table 300-830 nm; truncating to 400-700 nm moves it by under 0.2 % (measured with
+// colour-science on the same grid: X -0.00108, Z -0.00177).  Tolerance 0.002.
 TEST(LoadIlluminant, D65WhiteOnTheCanonicalGridIsNearTheCieWhite) {
   auto d65 = LoadIlluminant("D65");
   auto cmfs = LoadObserver();
@@ -62,6 +68,58 @@ TEST(LoadIlluminant, D65WhiteOnTheCanonicalGridIsNearTheCieWhite) {
   EXPECT_NEAR(w.y(), 1.0, 1e-12);
   EXPECT_NEAR(w.x(), 0.95047, 0.002);
   EXPECT_NEAR(w.z(), 1.08883, 0.002);
+}
+
+std::string FlatCsv(const std::string& header, const std::string& row_values) {
+  std::string text = header + "\n";
+  for (int wl = 400; wl <= 700; wl += 10) text += std::to_string(wl) + "," + row_values + "\n";
+  return text;
+}
+
+// User files: an illuminant CSV must hold exactly one spectrum; a camera CSV needs r, g, b
+// (case-insensitive); a reflectance CSV may hold any number.  Values are constants, so the
+// Sprague interpolation between 10 nm samples must return them exactly (tolerance 1e-12).
+TEST(LoadByPath, UserFilesLoadAndAreChecked) {
+  auto lamp = LoadIlluminant(testing::WriteTemp("lamp.csv",
+                                                FlatCsv("wavelength_nm,lamp", "42")).string());
+  ASSERT_TRUE(lamp.ok()) << lamp.error().ToString();
+  EXPECT_NEAR((*lamp)[7], 42.0, 1e-12);
+  const auto two = testing::WriteTemp("two.csv", FlatCsv("wavelength_nm,a,b", "1,2"));
+  auto bad = LoadIlluminant(two.string());
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().where, two.string());
+
+  auto cam = LoadCamera(testing::WriteTemp("cam.csv", FlatCsv("wavelength_nm,R,G,B", "1,2,3"))
+                            .string());
+  ASSERT_TRUE(cam.ok()) << cam.error().ToString();
+  EXPECT_EQ(cam->name, "cam");
+  EXPECT_NEAR(cam->rgb[2][30], 3.0, 1e-12);
+  EXPECT_FALSE(LoadCamera(two.string()).ok());  // no r, g, b columns
+
+  auto set = LoadReflectanceSet(two.string());
+  ASSERT_TRUE(set.ok());
+  EXPECT_EQ(set->size(), 2u);
+}
+
+// A library table must carry its sidecar, and a table edited after export fails its checksum:
+// both are errors naming the file, never a silent load.  IMPASTO_DATA_DIR points the library
+// at a scratch copy (restored afterwards).
+TEST(LoadLibraryTable, RefusesMissingSidecarAndEditedTable) {
+  const std::filesystem::path real = CalibrationDataDir();
+  const auto lamp = testing::WriteTemp("illuminants/D65.csv", FlatCsv("wavelength_nm,D65", "1"));
+  const std::filesystem::path scratch = lamp.parent_path().parent_path();
+  ASSERT_EQ(setenv("IMPASTO_DATA_DIR", scratch.c_str(), 1), 0);
+  auto no_sidecar = LoadIlluminant("D65");
+  std::filesystem::copy_file(real / "illuminants/D65.csv.json", lamp.string() + ".json");
+  auto edited = LoadIlluminant("D65");
+  unsetenv("IMPASTO_DATA_DIR");
+  ASSERT_FALSE(no_sidecar.ok());
+  EXPECT_NE(no_sidecar.error().message.find("sidecar"), std::string::npos);
+  EXPECT_EQ(no_sidecar.error().where, lamp.string());
+  ASSERT_FALSE(edited.ok());
+  EXPECT_NE(edited.error().message.find("sha256"), std::string::npos);
+  EXPECT_EQ(edited.error().where, lamp.string() + ".json");
+  EXPECT_TRUE(LoadIlluminant("D65").ok());  // back on the real data
 }
 
 TEST(LoadCamera, RequiredCamerasAreListedAndLoad) {
@@ -95,7 +153,7 @@ TEST(LoadCamera, DefaultCameraChannelsPeakWhereRgbShould) {
   EXPECT_LT(peak_nm(cam->rgb[2]), 500.0);
 }
 
-TEST(LoadCamera, UnknownNameIsAnErrorNamingTheDefault) {
+TEST(LoadCamera, UnknownNameIsAnErrorListingTheKnownOnes) {
   auto cam = LoadCamera("Kodak Brownie");
   ASSERT_FALSE(cam.ok());
   EXPECT_NE(cam.error().message.find(std::string(kDefaultCamera)), std::string::npos);
@@ -115,6 +173,49 @@ TEST(LoadReflectanceSet, SetsHaveTheirPublishedSizes) {
       EXPECT_LE(s.Max(), 1.5) << name;  // fluorescent samples may exceed 1 a little
     }
   }
+}
+
+// A box camera: R on 600-700 nm, G on 500-595 nm, B on 400-495 nm, each 1.
+CameraSensitivities BoxCamera() {
+  CameraSensitivities cam;
+  cam.name = "box";
+  for (int i = 0; i < kNumSamples; ++i) {
+    const double wl = kCanonicalGrid.WavelengthNm(i);
+    cam.rgb[0][i] = wl >= 600 ? 1.0 : 0.0;
+    cam.rgb[1][i] = wl >= 500 && wl < 600 ? 1.0 : 0.0;
+    cam.rgb[2][i] = wl < 500 ? 1.0 : 0.0;
+  }
+  return cam;
+}
+
+// Closed form of eq. 1: reflectance 0.5 under E = 100 gives 0.5·100·(samples in band)·5 nm:
+// R has 21 samples (600..700), G 20, B 20.  Tolerance 1e-12 relative (exact small sums).
+TEST(CameraResponse, BoxCameraUnderEqualEnergyIsTheBandWidth) {
+  const Eigen::Vector3d rho =
+      CameraResponse(Spectrum::Constant(0.5), Spectrum::Constant(100.0), BoxCamera());
+  EXPECT_NEAR(rho[0], 0.5 * 100 * 21 * 5, 1e-9);
+  EXPECT_NEAR(rho[1], 0.5 * 100 * 20 * 5, 1e-9);
+  EXPECT_NEAR(rho[2], 0.5 * 100 * 20 * 5, 1e-9);
+}
+
+// Eq. 7 is eq. 1 applied to a linear model (eq. 5): ρ(Σ σ_j S_j) = H σ, for a real camera and
+// lamp.  Tolerance 1e-12 relative: the same sums in another order.
+TEST(ResponseMatrix, ReproducesTheResponseOfALinearCombination) {
+  auto cam = LoadCamera(kDefaultCamera);
+  auto lamp = LoadIlluminant("A");
+  ASSERT_TRUE(cam.ok() && lamp.ok());
+  std::array<Spectrum, 3> basis;
+  for (int i = 0; i < kNumSamples; ++i) {
+    const double x = (kCanonicalGrid.WavelengthNm(i) - 550.0) / 150.0;
+    basis[0][i] = 0.5;
+    basis[1][i] = x;
+    basis[2][i] = x * x - 0.3;
+  }
+  const Eigen::Vector3d sigma(0.8, -0.2, 0.1);
+  const Spectrum s = sigma[0] * basis[0] + sigma[1] * basis[1] + sigma[2] * basis[2];
+  const Eigen::Vector3d direct = CameraResponse(s, *lamp, *cam);
+  const Eigen::Vector3d via_h = ResponseMatrix(basis, *lamp, *cam) * sigma;
+  EXPECT_NEAR((direct - via_h).norm(), 0.0, 1e-12 * direct.norm());
 }
 
 }  // namespace

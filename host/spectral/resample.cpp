@@ -1,3 +1,5 @@
+// The interpolation and out-of-range policy is written down in resample.h and
+// calibration/README.md.
 #include "spectral/resample.h"
 
 #include <array>

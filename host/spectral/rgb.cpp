@@ -13,14 +13,14 @@ struct Primaries {
   double rx, ry, gx, gy, bx, by;
 };
 
-// IEC 61966-2-1:1999 §5.1 (= ITU-R BT.709-6 Table 1 item 1.3) and SMPTE EG 432-1:2010
+// IEC 61966-2-1:1999 (the ITU-R BT.709 primaries) and SMPTE EG 432-1:2010
 // (Display P3: DCI-P3 primaries with the D65 white).
 constexpr Primaries kRec709{0.64, 0.33, 0.30, 0.60, 0.15, 0.06};
 constexpr Primaries kP3{0.680, 0.320, 0.265, 0.690, 0.150, 0.060};
 // Both specifications give D65 as x = 0.3127, y = 0.3290 (4 digits, not CIE 15's 5).
 constexpr double kD65x = 0.3127, kD65y = 0.3290;
 
-// sRGB transfer (IEC 61966-2-1 §5.2, eqs 5-6): linear below the knee, 2.4 power above.
+// sRGB transfer (IEC 61966-2-1:1999): linear below the knee, 2.4 power above.
 constexpr double kSrgbLinearKnee = 0.0031308;
 constexpr double kSrgbEncodedKnee = 0.04045;
 constexpr double kSrgbSlope = 12.92;
@@ -28,7 +28,7 @@ constexpr double kSrgbA = 0.055;
 constexpr double kSrgbGamma = 2.4;
 
 // Bradford (Lam 1985; ICC.1:2010 Annex E) and CAT16 (Li et al. 2017, Color Res. Appl. 42(6)
-// 703-718, eq. 8) cone-response matrices, rows = (rho, gamma, beta) from XYZ.
+// 703-718) cone-response matrices, rows = (rho, gamma, beta) from XYZ.
 const Eigen::Matrix3d& ConeMatrix(Cat cat) {
   static const Eigen::Matrix3d kBradford = (Eigen::Matrix3d() << 0.8951, 0.2664, -0.1614,
                                             -0.7502, 1.7135, 0.0367, 0.0389, -0.0685, 1.0296)
@@ -40,7 +40,7 @@ const Eigen::Matrix3d& ConeMatrix(Cat cat) {
   return cat == Cat::kBradford ? kBradford : kCat16;
 }
 
-// RGB -> XYZ from chromaticities (SMPTE RP 177-1993 §3.3): columns are the primaries' XYZ
+// RGB -> XYZ from chromaticities (SMPTE RP 177-1993): columns are the primaries' XYZ
 // (Y = 1) scaled so that RGB = (1,1,1) gives the white with Y = 1.
 Eigen::Matrix3d RgbToXyzFromPrimaries(const Primaries& p) {
   auto column = [](double x, double y) { return Eigen::Vector3d(x / y, 1.0, (1 - x - y) / y); };
@@ -84,7 +84,7 @@ double SrgbDecode(double encoded) {
   return std::copysign(l, encoded);
 }
 
-// von Kries in the transform's cone space (CIE 160:2004 §3; Li et al. 2017 eq. 9 with D = 1):
+// von Kries in the transform's cone space (Li et al. 2017, CAT16 at full adaptation D = 1):
 // M = A^-1 · diag(A·w_dst / A·w_src) · A.
 Eigen::Matrix3d AdaptationMatrix(const Xyz& source_white, const Xyz& destination_white,
                                  Cat cat) {

@@ -2,15 +2,18 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cmath>
 #include <map>
 #include <utility>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
+#include "common/atomic_file.h"
 #include "spectral/csv.h"
 #include "spectral/resample.h"
 #include "spectral/sha256.h"
+#include "spectral/table_writer.h"
 
 namespace impasto::spectral {
 namespace {
@@ -104,6 +107,19 @@ Status CheckIncreasing(double prev, double next, const std::filesystem::path& pa
                    fmt::format("wavelengths not strictly increasing: {} {:g} nm after {:g} nm",
                                what, next, prev),
                    Where(path, line));
+}
+
+// "380-780 nm / 5 nm" for a uniform grid, else "395-702 nm, 8 samples (non-uniform)".
+std::string DescribeGrid(const std::vector<double>& wl) {
+  if (wl.size() < 2) return {};
+  const double step = wl[1] - wl[0];
+  for (size_t i = 2; i < wl.size(); ++i) {
+    if (std::abs(wl[i] - wl[i - 1] - step) > 1e-6 * step) {
+      return fmt::format("{:g}-{:g} nm, {} samples (non-uniform)", wl.front(), wl.back(),
+                         wl.size());
+    }
+  }
+  return fmt::format("{:g}-{:g} nm / {:g} nm", wl.front(), wl.back(), step);
 }
 
 }  // namespace
@@ -225,8 +241,45 @@ Result<SpectralTable> LoadSpectralTable(const std::filesystem::path& csv_path,
   }
   auto [provenance, table_name] = std::move(sidecar);
   if (table_name.empty()) table_name = csv_path.stem().string();
+  if (provenance.grid.empty()) provenance.grid = DescribeGrid(wavelengths);
   return SpectralTable(std::move(table_name), std::move(names), std::move(spectra),
                        std::move(provenance));
+}
+
+Status SaveSpectralTable(const std::filesystem::path& csv_path, const SpectralTable& table) {
+  if (table.size() == 0) {
+    return MakeError(ErrorCode::kInvalidArgument, "table has no spectra", csv_path.string());
+  }
+  std::string text = "wavelength_nm";
+  for (const std::string& name : table.names()) {
+    if (name.empty() || name.find_first_of(",\n\r") != std::string::npos ||
+        name.front() == '#') {
+      return MakeError(ErrorCode::kInvalidArgument,
+                       fmt::format("spectrum name '{}' cannot be written to CSV", name),
+                       csv_path.string());
+    }
+    text += "," + name;
+  }
+  text += "\n";
+  for (const Spectrum& s : table.spectra()) {
+    if (!s.AllFinite()) {
+      return MakeError(ErrorCode::kInvalidArgument, "a spectrum holds NaN or Inf",
+                       csv_path.string());
+    }
+  }
+  for (int i = 0; i < kNumSamples; ++i) {
+    text += fmt::format("{:g}", kCanonicalGrid.WavelengthNm(i));
+    for (const Spectrum& s : table.spectra()) text += fmt::format(",{:.17g}", s[i]);
+    text += "\n";
+  }
+  const Provenance& p = table.provenance();
+  nlohmann::json side = {{"name", table.name()},   {"source", p.source},
+                         {"units", p.units},       {"licence", p.licence},
+                         {"grid", "400-700 nm / 5 nm"}, {"sha256", Sha256Hex(text)}};
+  IMPASTO_RETURN_IF_ERROR(WriteFileAtomically(csv_path, text));
+  std::filesystem::path side_path = csv_path;
+  side_path += ".json";
+  return WriteFileAtomically(side_path, side.dump(2) + "\n");
 }
 
 }  // namespace impasto::spectral

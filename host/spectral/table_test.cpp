@@ -1,8 +1,12 @@
 #include "spectral/table.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
+#include "spectral/library.h"
 #include "spectral/sha256.h"
+#include "spectral/table_writer.h"
 #include "spectral/test_util.h"
 
 namespace impasto::spectral {
@@ -31,6 +35,7 @@ TEST(LoadSpectralTable, ReadsTheWavelengthLayout) {
   auto t = LoadSpectralTable(path);
   ASSERT_TRUE(t.ok()) << t.error().ToString();
   EXPECT_EQ(t->name(), "lamp");
+  EXPECT_EQ(t->provenance().grid, "380-780 nm / 5 nm");  // no sidecar: described from the data
   ASSERT_EQ(t->size(), 2u);
   auto b = t->Find("B");  // case-insensitive fallback
   ASSERT_TRUE(b.ok());
@@ -146,6 +151,31 @@ TEST(Sha256, MatchesTheFipsExamples) {
             "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
   EXPECT_EQ(Sha256Hex(""),
             "e3b0c44298fc1c149afbf4c8996fb92427ae41e4649b934ca495991b7852b855");
+}
+
+// Save then load gives the same spectra bit for bit (17 significant digits round-trip a
+// double exactly), the same provenance, and a sidecar checksum LoadSpectralTable accepts.
+TEST(SaveSpectralTable, RoundTripsThroughLoadSpectralTable) {
+  auto cc = LoadReflectanceSet("colorchecker");
+  ASSERT_TRUE(cc.ok());
+  const auto path = testing::WriteTemp("out.csv", "");
+  ASSERT_TRUE(SaveSpectralTable(path, *cc).ok());
+  auto back = LoadSpectralTable(path);
+  ASSERT_TRUE(back.ok()) << back.error().ToString();
+  EXPECT_EQ(back->name(), cc->name());
+  EXPECT_EQ(back->provenance().source, cc->provenance().source);
+  ASSERT_EQ(back->names(), cc->names());
+  for (size_t s = 0; s < cc->size(); ++s) EXPECT_EQ(back->at(s).values(), cc->at(s).values());
+}
+
+TEST(SaveSpectralTable, RefusesNamesThatCsvCannotHoldAndNonFiniteValues) {
+  const auto path = testing::WriteTemp("bad.csv", "");
+  const SpectralTable comma("t", {"a,b"}, {Spectrum::Constant(1)}, {});
+  EXPECT_FALSE(SaveSpectralTable(path, comma).ok());
+  Spectrum nan = Spectrum::Constant(1);
+  nan[5] = std::nan("");
+  EXPECT_FALSE(SaveSpectralTable(path, SpectralTable("t", {"a"}, {nan}, {})).ok());
+  EXPECT_FALSE(SaveSpectralTable(path, SpectralTable()).ok());
 }
 
 }  // namespace

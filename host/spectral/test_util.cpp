@@ -1,5 +1,7 @@
 #include "spectral/test_util.h"
 
+#include <unistd.h>
+
 #include <fstream>
 
 #include <gtest/gtest.h>
@@ -48,13 +50,28 @@ GoldenTable ReadGolden(std::string_view relative) {
   return g;
 }
 
+namespace {
+
+// One scratch folder per test process, removed when the process exits.
+struct ScratchRoot {
+  std::filesystem::path path = std::filesystem::temp_directory_path() /
+                               ("impasto_spectral_test_" + std::to_string(::getpid()));
+  ~ScratchRoot() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+};
+
+}  // namespace
+
 std::filesystem::path WriteTemp(std::string_view file_name, std::string_view text) {
+  static const ScratchRoot root;
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
-                                    ("impasto_spectral_test_" + std::to_string(::getpid())) /
-                                    (std::string(info->test_suite_name()) + "." + info->name());
+  const std::filesystem::path dir =
+      root.path / (std::string(info->test_suite_name()) + "." + info->name());
   std::filesystem::create_directories(dir);
   const std::filesystem::path path = dir / std::filesystem::path(file_name);
+  std::filesystem::create_directories(path.parent_path());
   std::ofstream(path, std::ios::binary) << text;
   return path;
 }

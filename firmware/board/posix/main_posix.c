@@ -1,5 +1,7 @@
 /* impasto-fw-sim: the firmware core as a Linux process.
  *   impasto-fw-sim --link unix:PATH|tcp:PORT|pty [--control PATH] [--reset-cause N]
+ * tcp:0 picks a free loopback port; the chosen port ("tcp 127.0.0.1:N") and the pty's
+ * path ("pty /dev/pts/N") are printed on stdout.
  * The link socket carries the wire protocol (one host at a time; a new connection replaces
  * the old one).  The control socket takes one text command per line and answers one line:
  *   get | door open|closed | xsync never|DELAY_US | current MA_PER_LAMP | reset [CAUSE] | quit
@@ -16,6 +18,7 @@
 #include <string.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <termios.h>
 #include <unistd.h>
 
 #include "firmware/board/posix/board_posix.h"
@@ -23,6 +26,7 @@
 #include "firmware/core/core.h"
 
 static volatile sig_atomic_t g_stop = 0;
+static int g_pty_slave = -1;
 static void OnSignal(int sig) { (void)sig; g_stop = 1; }
 
 static int ListenUnix(const char* path) {
@@ -49,14 +53,27 @@ static int ListenTcp(int port) {
   if (fd < 0 || bind(fd, (struct sockaddr*)&addr, sizeof addr) != 0 || listen(fd, 2) != 0) {
     return -1;
   }
+  socklen_t len = sizeof addr; /* port 0 picks a free port: say which */
+  getsockname(fd, (struct sockaddr*)&addr, &len);
+  printf("tcp 127.0.0.1:%d\n", ntohs(addr.sin_port));
+  fflush(stdout);
   return fd;
 }
 
 static int OpenPty(void) {
-  int fd = posix_openpt(O_RDWR | O_NOCTTY);
+  int fd = posix_openpt(O_RDWR | O_NOCTTY | O_NONBLOCK);
   if (fd < 0 || grantpt(fd) != 0 || unlockpt(fd) != 0) return -1;
+  /* Raw mode on the slave side now: in the default cooked mode its line discipline would
+   * echo our own frames back to us until the host configured the port. */
+  int slave = open(ptsname(fd), O_RDWR | O_NOCTTY);
+  if (slave < 0) return -1;
+  struct termios tio;
+  if (tcgetattr(slave, &tio) != 0) return -1;
+  cfmakeraw(&tio);
+  if (tcsetattr(slave, TCSANOW, &tio) != 0) return -1;
   printf("pty %s\n", ptsname(fd));
   fflush(stdout);
+  g_pty_slave = slave; /* kept open so the master never sees a hang-up between hosts */
   return fd;
 }
 
@@ -186,6 +203,7 @@ int main(int argc, char** argv) {
   }
   board_set_lamps(0);
   board_set_trigger(false);
+  if (g_pty_slave >= 0) close(g_pty_slave);
   if (control) unlink(control);
   if (strncmp(link, "unix:", 5) == 0) unlink(link + 5);
   return 0;

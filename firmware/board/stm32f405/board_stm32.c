@@ -40,7 +40,12 @@ bool board_door_open(void) { return (GPIO_IDR(GPIOE_BASE) & DOOR_PIN) != 0; }
 
 void stm32_adc_init(void) {
   RCC_APB2ENR |= 1u << 8; /* ADC1 */
-  ADC_SMPR1 = 0x7u;       /* channel 10: 480 cycles, the current sensor's output is slow */
+  /* ADCCLK = PCLK2 84 MHz / 4 = 21 MHz: the default /2 (42 MHz) exceeds the 36 MHz maximum
+   * (DS8626 table 66). */
+  ADC_CCR = (ADC_CCR & ~(0x3u << 16)) | (0x1u << 16);
+  /* Channel 10 sampled 144 cycles: (144 + 12) / 21 MHz = 7.4 us per reading, short enough to
+   * take every poll, long enough for the buffered current-sense amplifier's output. */
+  ADC_SMPR1 = 0x6u;
   ADC_SQR3 = 10u;
   ADC_CR2 = ADC_CR2_ADON;
 }

@@ -1,4 +1,4 @@
-/* Clock tree and SysTick.  Every wait for a ready flag is bounded: on real silicon a dead
+/* Clock tree.  Every wait for a ready flag is bounded: on real silicon a dead
  * crystal must not hang the lamp controller (it falls back to the 16 MHz HSI), and under
  * QEMU, whose RCC is an unimplemented stub reading 0, the same code must come through. */
 #include "firmware/board/stm32f405/regs.h"
@@ -16,7 +16,7 @@ static bool WaitFor(uint32_t mask) {
 }
 
 stm32_clocks stm32_clock_init(void) {
-  stm32_clocks c = {STM32_CLOCK_HSI_16MHZ, 16000000u, 16000000u};
+  stm32_clocks c = {STM32_CLOCK_HSI_16MHZ, 16000000u, 16000000u, 16000000u};
   /* After any reset HSION and HSIRDY read 1 on silicon (RM0090 §7.3.1, reset value
    * 0x0000XX83).  Zero means the RCC is not there: QEMU's netduinoplus2 runs its CPU at a
    * fixed 168 MHz whatever we write, so that is the rate to program SysTick for. */
@@ -24,6 +24,7 @@ stm32_clocks stm32_clock_init(void) {
     c.source = STM32_CLOCK_RCC_SILENT;
     c.core_hz = 168000000u;
     c.apb2_hz = 84000000u;
+    c.tim2_hz = 0; /* unknown: the emulator's timer clock is its own; timer.c measures it */
     return c;
   }
   RCC_CR |= RCC_CR_HSEON;
@@ -42,35 +43,9 @@ stm32_clocks stm32_clock_init(void) {
       c.source = STM32_CLOCK_PLL_168MHZ;
       c.core_hz = 168000000u;
       c.apb2_hz = 84000000u;
+      c.tim2_hz = 84000000u; /* APB1 42 MHz, x2 because its prescaler is not 1 (RM0090 §7.2) */
       return c;
     }
   }
   return c; /* SW never took: still on HSI */
-}
-
-/* Milliseconds since boot, written only by the SysTick interrupt. */
-static volatile uint32_t g_ms;
-static uint32_t g_ticks_per_us;
-static uint32_t g_reload;
-
-void SysTick_Handler(void) { g_ms++; }
-
-void stm32_systick_init(uint32_t core_hz) {
-  g_ticks_per_us = core_hz / 1000000u;
-  g_reload = core_hz / 1000u - 1u;
-  SYST_RVR = g_reload;
-  SYST_CVR = 0;
-  SYST_CSR = 0x7u; /* processor clock, interrupt, enable */
-}
-
-uint32_t board_now_ticks(void) {
-  uint32_t ms;
-  uint32_t cvr;
-  /* Re-read when the millisecond count moved under us, so ms and the down-counter agree. */
-  do {
-    ms = g_ms;
-    cvr = SYST_CVR;
-  } while (ms != g_ms);
-  if (cvr > g_reload) cvr = g_reload;
-  return ms * 1000u + (g_reload - cvr) / g_ticks_per_us;
 }

@@ -11,7 +11,7 @@ static fw_core g_core;
 int main(void) {
   stm32_gpio_init(); /* outputs low first of all */
   stm32_clocks clocks = stm32_clock_init();
-  stm32_systick_init(clocks.core_hz);
+  stm32_timer_init(clocks.core_hz, clocks.tim2_hz);
   uint8_t cause = stm32_reset_cause();
   stm32_usart_init(clocks.apb2_hz, 115200u);
   stm32_adc_init();

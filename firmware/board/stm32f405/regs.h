@@ -67,6 +67,7 @@
 #define ADC_SMPR1 REG32(ADC1_BASE + 0x0Cu)
 #define ADC_SQR3 REG32(ADC1_BASE + 0x34u)
 #define ADC_DR REG32(ADC1_BASE + 0x4Cu)
+#define ADC_CCR REG32(0x40012304u) /* common to the three ADCs */
 #define ADC_SR_EOC (1u << 1)
 #define ADC_CR2_ADON (1u << 0)
 #define ADC_CR2_SWSTART (1u << 30)
@@ -76,11 +77,21 @@
 #define IWDG_PR REG32(0x40003004u)
 #define IWDG_RLR REG32(0x40003008u)
 
+/* TIM2: a 32-bit general-purpose timer on APB1 */
+#define RCC_APB1ENR REG32(RCC_BASE + 0x40u)
+#define TIM2_BASE 0x40000000u
+#define TIM2_CR1 REG32(TIM2_BASE + 0x00u)
+#define TIM2_EGR REG32(TIM2_BASE + 0x14u)
+#define TIM2_CNT REG32(TIM2_BASE + 0x24u)
+#define TIM2_PSC REG32(TIM2_BASE + 0x28u)
+#define TIM2_ARR REG32(TIM2_BASE + 0x2Cu)
+
 /* Cortex-M4 core peripherals */
 #define SYST_CSR REG32(0xE000E010u)
 #define SYST_RVR REG32(0xE000E014u)
 #define SYST_CVR REG32(0xE000E018u)
 #define NVIC_ISER(n) REG32(0xE000E100u + 4u * (n))
+#define NVIC_ICER(n) REG32(0xE000E180u + 4u * (n))
 
 static inline void irq_disable(void) { __asm__ volatile("cpsid i" ::: "memory"); }
 static inline void irq_enable(void) { __asm__ volatile("cpsie i" ::: "memory"); }

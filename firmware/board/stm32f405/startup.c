@@ -6,7 +6,6 @@
 
 extern uint32_t _estack, _sidata, _sdata, _edata, _sbss, _ebss;
 int main(void);
-void SysTick_Handler(void);
 void USART1_IRQHandler(void);
 
 void Reset_Handler(void) {
@@ -42,7 +41,7 @@ __attribute__((section(".isr_vector"), used)) static const vector kVectors[16 + 
     F1, F1, F1, F1, F1,  /* NMI, HardFault, MemManage, BusFault, UsageFault */
     0, 0, 0, 0,          /* reserved */
     F1, F1, 0, F1,       /* SVCall, DebugMonitor, reserved, PendSV */
-    SysTick_Handler,
+    F1,                  /* SysTick: polled, never interrupts */
     F32, F4, F1,         /* IRQ 0-36 */
     USART1_IRQHandler,   /* IRQ 37 */
     F32, F8, F4,         /* IRQ 38-81 */

@@ -16,10 +16,13 @@ typedef struct {
   stm32_clock_source source;
   uint32_t core_hz;
   uint32_t apb2_hz;
+  uint32_t tim2_hz; /* TIM2's input clock; 0 when it must be measured */
 } stm32_clocks;
 
 stm32_clocks stm32_clock_init(void);
-void stm32_systick_init(uint32_t core_hz);
+/* Starts TIM2 as the free-running 1 MHz board clock (board_now_ticks).  When tim2_hz is 0
+ * its input rate is measured against SysTick first. */
+void stm32_timer_init(uint32_t core_hz, uint32_t tim2_hz);
 void stm32_usart_init(uint32_t apb2_hz, uint32_t baud);
 /* Copies up to `cap` received bytes out of the RX ring; re-enables RX when room is back. */
 size_t stm32_usart_read(uint8_t* out, size_t cap);

@@ -1,0 +1,84 @@
+// Applying a calibration bundle to a capture stack.
+#include <algorithm>
+#include <cmath>
+
+#include "calib/bundle.h"
+
+namespace impasto::calib {
+namespace {
+
+imaging::ImageU16 ToU16(const imaging::ImageF& f) {
+  imaging::ImageU16 out(f.width(), f.height(), f.channels());
+  for (size_t i = 0; i < f.sample_count(); ++i) {
+    const double v = std::isfinite(f.data()[i]) ? f.data()[i] : 0.0;
+    out.data()[i] = static_cast<uint16_t>(std::clamp(std::round(v), 0.0, 65535.0));
+  }
+  return out;
+}
+
+}  // namespace
+
+Status ApplyBundle(const Bundle& b, imaging::Stack* stack) {
+  if (stack->frames.empty()) return MakeError(ErrorCode::kInvalidArgument, "the stack has no frames", stack->source);
+  const std::string tag = " (calibration " + b.version_id + ")";
+  // Lamp matching: by name; by order only when no frame's lamp name is in the bundle and the
+  // counts agree (readers of plain folders name lamps after files).
+  std::vector<int> match(stack->frames.size(), -1);
+  int by_name = 0;
+  for (size_t i = 0; i < stack->frames.size(); ++i) {
+    for (size_t k = 0; k < b.lamps.size(); ++k) {
+      if (b.lamps[k].name == stack->frames[i].lamp.name) match[i] = static_cast<int>(k), ++by_name;
+    }
+  }
+  if (by_name == 0 && stack->frames.size() == b.lamps.size()) {
+    for (size_t i = 0; i < match.size(); ++i) match[i] = static_cast<int>(i);
+  }
+  for (size_t i = 0; i < match.size(); ++i) {
+    if (match[i] < 0) {
+      return MakeError(ErrorCode::kNotFound,
+                       "lamp \"" + stack->frames[i].lamp.name + "\" is not in the bundle" + tag,
+                       stack->frames[i].file);
+    }
+  }
+  const int w = stack->width(), h = stack->height();
+  auto check_size = [&](const imaging::ImageF& im, const std::string& what) -> Status {
+    if (im.width() != w || im.height() != h) {
+      return MakeError(ErrorCode::kInvalidArgument,
+                       what + " of the bundle is " + std::to_string(im.width()) + "x" +
+                           std::to_string(im.height()) + ", the frames " + std::to_string(w) +
+                           "x" + std::to_string(h) + tag,
+                       stack->frames.front().file);
+    }
+    return OkStatus();
+  };
+  std::vector<imaging::ImageU16> white;
+  if (!b.white.empty()) {
+    for (size_t i = 0; i < match.size(); ++i) {
+      const auto& wf = b.white[static_cast<size_t>(match[i])];
+      IMPASTO_RETURN_IF_ERROR(check_size(wf, "white frame " + b.lamps[static_cast<size_t>(match[i])].name));
+      white.push_back(ToU16(wf));
+    }
+  }
+  if (b.dark) IMPASTO_RETURN_IF_ERROR(check_size(*b.dark, "the dark frame"));
+  // All checks passed: modify the stack.
+  for (size_t i = 0; i < match.size(); ++i) {
+    const BundleLamp& l = b.lamps[static_cast<size_t>(match[i])];
+    stack->frames[i].lamp.direction = l.direction.normalized();
+    stack->frames[i].lamp.position_mm = l.position_mm;
+  }
+  if (!white.empty()) stack->white = std::move(white);
+  if (b.dark) stack->dark = ToU16(*b.dark);
+  if (b.white_level) stack->white_level = *b.white_level;
+  if (b.black_level) stack->black_level = *b.black_level;
+  stack->white_reflectance = b.white_reflectance;
+  if (b.camera) stack->camera = b.camera;
+  if (b.illuminant) {
+    stack->illuminant = b.illuminant;
+    stack->illuminant_name = b.illuminant_name;
+  }
+  if (b.pixel_pitch_mm > 0.0) stack->pixel_pitch_mm = b.pixel_pitch_mm;
+  stack->camera_distance_mm = b.camera_distance_mm;
+  return OkStatus();
+}
+
+}  // namespace impasto::calib

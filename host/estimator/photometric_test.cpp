@@ -1,0 +1,209 @@
+// The photometric core against closed forms: subset pseudo-inverses, flat-field units,
+// normals and ρ′ on rendered stacks with known truth, highlight rejection, near lights.
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include "estimator/estimator_test_util.h"
+#include "estimator/light_solver.h"
+#include "estimator/photometric.h"
+
+namespace impasto::estimator {
+namespace {
+
+using testing_util::BoothLights;
+using testing_util::CompareNormals;
+using testing_util::RenderStack;
+using testing_util::RunPass;
+using testing_util::SynthOptions;
+
+std::vector<Eigen::Vector3f> ToFloat(const std::vector<Eigen::Vector3d>& v) {
+  std::vector<Eigen::Vector3f> out;
+  for (const auto& d : v) out.push_back(d.normalized().cast<float>());
+  return out;
+}
+
+TEST(SubsetSolver, PseudoInverseMatchesNormalEquationsForEverySubset) {
+  const auto dirs = ToFloat(BoothLights(45.0));
+  SubsetSolver solver(dirs, SubsetSolver::Fill::kEager);
+  ASSERT_TRUE(solver.cached());
+  const Eigen::Vector3f truth(0.3f, -0.2f, 0.8f);
+  int checked = 0;
+  for (uint32_t mask = 0; mask < 512; ++mask) {
+    uint8_t flags[9];
+    for (int j = 0; j < 9; ++j) flags[j] = (mask >> j) & 1u;
+    const SubsetSolve& s = solver.Get(mask, flags);
+    if (!s.solvable) continue;
+    // b = Σ pinv_j (l_j·truth) must give back truth exactly (consistent data), and the hat
+    // matrix trace equals the rank, 3.  Tolerance: float round-off, 1e-5.
+    Eigen::Vector3f b = Eigen::Vector3f::Zero();
+    float trace = 0.0f;
+    for (int j = 0; j < 9; ++j) {
+      const float g = dirs[static_cast<size_t>(j)].dot(truth);
+      for (int r = 0; r < 3; ++r) b(r) += s.pinv[static_cast<size_t>(r * 9 + j)] * g;
+      trace += s.hat[static_cast<size_t>(j)];
+    }
+    EXPECT_LT((b - truth).norm(), 1e-5f) << "mask " << mask;
+    EXPECT_NEAR(trace, 3.0f, 1e-5f) << "mask " << mask;
+    ++checked;
+  }
+  EXPECT_GT(checked, 400);
+}
+
+TEST(SubsetSolver, SqrtCondOfBoothRigMatchesClosedForm) {
+  // TOP + 8 azimuths at incidence t: LᵀL = diag(4 sin²t, 4 sin²t, 1 + 8 cos²t), so at 45°
+  // √cond = √(5 / 2) (METHOD.md §2 rig).  Tolerance 1e-5 (float).
+  const auto dirs = ToFloat(BoothLights(45.0));
+  SubsetSolver solver(dirs, SubsetSolver::Fill::kEager);
+  uint8_t all[9] = {1, 1, 1, 1, 1, 1, 1, 1, 1};
+  EXPECT_NEAR(solver.Get(511, all).sqrt_cond, std::sqrt(2.5), 1e-5);
+}
+
+TEST(SubsetSolver, UncachedPathAgreesWithCache) {
+  std::vector<Eigen::Vector3d> many;
+  for (int k = 0; k < 20; ++k) {
+    const double a = k * 0.7, t = 0.3 + 0.02 * k;
+    many.emplace_back(std::sin(t) * std::cos(a), std::sin(t) * std::sin(a), std::cos(t));
+  }
+  const auto dirs = ToFloat(many);
+  SubsetSolver big(dirs, SubsetSolver::Fill::kEager);
+  EXPECT_FALSE(big.cached());
+  std::vector<uint8_t> flags(20, 1);
+  flags[3] = 0;
+  const SubsetSolve& s = big.Get(0, flags.data());
+  ASSERT_TRUE(s.solvable);
+  // Against Eigen's dense least squares on the same 19 lights (1e-4: float storage).
+  Eigen::MatrixXd l(19, 3);
+  int r = 0;
+  for (int j = 0; j < 20; ++j) if (flags[static_cast<size_t>(j)]) l.row(r++) = dirs[static_cast<size_t>(j)].cast<double>();
+  const Eigen::MatrixXd pinv = (l.transpose() * l).inverse() * l.transpose();
+  r = 0;
+  for (int j = 0; j < 20; ++j) {
+    if (!flags[static_cast<size_t>(j)]) continue;
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.pinv[static_cast<size_t>(k * 20 + j)], pinv(k, r), 1e-4);
+    ++r;
+  }
+}
+
+TEST(Photometric, FlatPatchGivesAlbedoInWhiteBoardUnits) {
+  // Eq. (6): a flat patch of reflectance a under a board of reflectance 0.99 gives ρ′ = a.
+  // Tolerance 2e-4: 16-bit quantisation of frames and board (≈ 1/40000 each).
+  SynthOptions o;
+  o.normal = [](int, int) { return Eigen::Vector3d(0, 0, 1); };
+  const auto stack = RenderStack(o);
+  EstimatorOptions opt;
+  auto run = RunPass(stack, opt);
+  ASSERT_TRUE(run.ok()) << run.error().ToString();
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(run->rho.at(5, 7, c), o.albedo(c), 2e-4);
+  EXPECT_NEAR(run->archive.normal_x.at(5, 7), 0.0, 1e-4);
+  EXPECT_NEAR(run->archive.confidence.at(5, 7), 1.0, 1e-3);
+  EXPECT_EQ(run->quality.kept_count.at(5, 7), 9);
+}
+
+TEST(Photometric, LambertianCapRecoveredByEveryMethod) {
+  // Noise-free Lambertian data: every selection must reproduce the normals to quantisation
+  // level (< 0.05°, 16-bit codes at 40000 full scale give ~1e-4 relative error).
+  imaging::ImageF truth;
+  const auto stack = RenderStack(SynthOptions{}, &truth);
+  for (Selection sel : {Selection::kNone, Selection::kPaperRule, Selection::kRobust}) {
+    EstimatorOptions opt;
+    opt.selection = sel;
+    auto run = RunPass(stack, opt);
+    ASSERT_TRUE(run.ok());
+    const auto st = CompareNormals(run->archive, truth);
+    EXPECT_LT(st.mean_deg, 0.05) << static_cast<int>(sel);
+    EXPECT_EQ(st.invalid, 0);
+  }
+}
+
+TEST(Photometric, RobustRejectsHighlightThatBiasesPlainLeastSquares) {
+  // A strong, narrow varnish lobe (β = 3, γ = 0.05): plain least squares is pulled toward the
+  // highlight lamp; the robust rule drops it.  Bounds measured on this stack and fixed with
+  // a margin: robust mean < 0.3°, mean and worst pixel < 0.6× kNone's.
+  SynthOptions o;
+  o.beta = 3.0;
+  o.gamma_rad = 0.05;
+  o.exposure_codes = 12000.0;  // keep highlights below clipping
+  imaging::ImageF truth;
+  const auto stack = RenderStack(o, &truth);
+  EstimatorOptions none;
+  none.selection = Selection::kNone;
+  EstimatorOptions robust;
+  auto a = RunPass(stack, none);
+  auto b = RunPass(stack, robust);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const auto ea = CompareNormals(a->archive, truth);
+  const auto eb = CompareNormals(b->archive, truth);
+  EXPECT_LT(eb.mean_deg, 0.3);
+  EXPECT_LT(eb.mean_deg, 0.6 * ea.mean_deg) << "none " << ea.mean_deg << " robust " << eb.mean_deg;
+  // Samples whose lobe is below the rejection threshold stay in: the worst pixel improves less.
+  EXPECT_LT(eb.max_deg, 0.6 * ea.max_deg) << "none " << ea.max_deg << " robust " << eb.max_deg;
+}
+
+TEST(Photometric, NearLightsWithBoardRecoverNormals) {
+  // Lamps 150 mm from a 64 mm canvas: directions vary by up to ~12° across it.  With the
+  // near-light model (tiles small enough that directions vary < 0.02° within one) the error
+  // stays near quantisation level (< 0.1°); treating the lamps as distant is far worse (> 2°).
+  SynthOptions o;
+  o.width = o.height = 64;
+  o.near = true;
+  o.lamp_distance_mm = 150.0;
+  o.pixel_pitch_mm = 1.0;
+  imaging::ImageF truth;
+  auto stack = RenderStack(o, &truth);
+  EstimatorOptions opt;
+  auto near = RunPass(stack, opt);
+  ASSERT_TRUE(near.ok());
+  const auto en = CompareNormals(near->archive, truth);
+  EXPECT_LT(en.mean_deg, 0.1);
+  stack.pixel_pitch_mm = 0.0;  // geometry unknown: distant model
+  auto far = RunPass(stack, opt);
+  ASSERT_TRUE(far.ok());
+  EXPECT_GT(CompareNormals(far->archive, truth).mean_deg, 2.0);
+}
+
+TEST(Photometric, NoWhiteBoardDividesByLampIntensity) {
+  // DiLiGenT convention: no board, frames divided by rgb_intensity.  Scaling one lamp by
+  // (2, 3, 4) and declaring it must leave the normals unchanged (< 0.05°).
+  SynthOptions o;
+  o.with_white = false;
+  o.exposure_codes = 15000.0;
+  imaging::ImageF truth;
+  auto stack = RenderStack(o, &truth);
+  for (int y = 0; y < o.height; ++y)
+    for (int x = 0; x < o.width; ++x)
+      for (int c = 0; c < 3; ++c) {
+        auto& v = stack.frames[2].image.at(x, y, c);
+        v = static_cast<uint16_t>(std::min(65535.0, v * (2.0 + c)));
+      }
+  stack.frames[2].lamp.rgb_intensity = {2.0, 3.0, 4.0};
+  EstimatorOptions opt;
+  auto run = RunPass(stack, opt);
+  ASSERT_TRUE(run.ok());
+  EXPECT_LT(CompareNormals(run->archive, truth).mean_deg, 0.05);
+}
+
+TEST(Photometric, ThreadCountDoesNotChangeResults) {
+  SynthOptions o;
+  o.width = 80;
+  o.height = 70;
+  o.read_noise_codes = 30.0;
+  o.beta = 1.0;
+  const auto stack = RenderStack(o);
+  EstimatorOptions one;
+  one.threads = 1;
+  EstimatorOptions two;
+  two.threads = 2;
+  auto a = RunPass(stack, one);
+  auto b = RunPass(stack, two);
+  ASSERT_TRUE(a.ok() && b.ok());
+  for (size_t i = 0; i < a->archive.normal_x.samples().size(); ++i) {
+    ASSERT_EQ(a->archive.normal_x.samples()[i], b->archive.normal_x.samples()[i]);
+    ASSERT_EQ(a->archive.confidence.samples()[i], b->archive.confidence.samples()[i]);
+  }
+}
+
+}  // namespace
+}  // namespace impasto::estimator

@@ -1,0 +1,25 @@
+# Runs the protocol fuzzer for 5 s from seeds cut out of the golden vectors.
+file(REMOVE_RECURSE ${WORK})
+file(MAKE_DIRECTORY ${WORK}/corpus)
+file(STRINGS ${VECTORS} lines REGEX "^[a-z]")
+set(i 0)
+foreach(line ${lines})
+  string(REPLACE " " ";" fields "${line}")
+  list(GET fields 4 hex)
+  string(LENGTH "${hex}" n)
+  set(bytes "")
+  math(EXPR last "${n} - 2")
+  foreach(pos RANGE 0 ${last} 2)
+    string(SUBSTRING "${hex}" ${pos} 2 byte)
+    string(APPEND bytes "\\x${byte}")
+  endforeach()
+  # CMake cannot write raw bytes portably; printf does.
+  execute_process(COMMAND printf "${bytes}" OUTPUT_FILE ${WORK}/corpus/seed_${i})
+  math(EXPR i "${i} + 1")
+endforeach()
+execute_process(COMMAND ${FUZZER} -max_total_time=5 -max_len=512 -print_final_stats=1
+                        ${WORK}/corpus
+                WORKING_DIRECTORY ${WORK} RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "fuzzer failed (exit ${rc}); the crashing input is in ${WORK}")
+endif()
