@@ -24,7 +24,7 @@ struct RenderLamp {
   Eigen::Vector3d position_mm;  // or a direction when distant
   bool distant = false;
   double sigma_deg = 2.0;       // angular radius of the lamp's image (Gaussian sigma)
-  double peak = 1.5;            // highlight excess; the sensor clips at 1
+  double peak = 20.0;           // lamp radiance in the mirror, card = 0.6; clipped at 1
 };
 
 // Luminance frame, 1 = white level.  The card (z = 0) reads `background` where every lamp

@@ -72,7 +72,7 @@ struct SphereConfig {
   std::vector<Eigen::Vector2d> centres_mm{{-45.0, 0.0}, {45.0, 0.0}};  // on the canvas plane
   double mirror_reflectance = 0.6;       // chrome, roughly flat over 400–700 nm
   double background_reflectance = 0.5;   // matte grey card under the spheres
-  double lamp_radius_mm = 25.0;          // the lamp's emitting disc (projector lens), seen in the mirror
+  double lamp_radius_mm = 25.0;          // the lamp's emitting disc (a projector lens)
   double lamp_angular_radius_deg = 0.6;  // for lamps at infinity
   int supersampling = 4;                 // per axis, inside sphere silhouettes
 };

@@ -47,6 +47,8 @@ def to_canonical(sd):
 
 def main():
     data_dir, out_dir = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
+    # --quick: Jakob 2019 (an optimisation per sample, seconds each) on the ColorChecker only.
+    quick = "--quick" in sys.argv[3:]
     out_dir.mkdir(parents=True, exist_ok=True)
     cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
     ill_a = colour.SDS_ILLUMINANTS["A"]
@@ -74,6 +76,9 @@ def main():
                     apply_cctf_encoding=False)),
         }
         for method, fn in methods.items():
+            if quick and method == "jakob2019" and set_name != "colorchecker":
+                print(f"bench: --quick skips {method} on {set_name}", flush=True)
+                continue
             spectra = []
             t0 = time.perf_counter()
             for xyz in xyz_a:
