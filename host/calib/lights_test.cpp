@@ -13,11 +13,11 @@ using testing::RenderLamp;
 using testing::RenderSphere;
 using testing::RenderSphereFrame;
 
-constexpr double kRadiusMm = 12.7;  // 1-inch sphere
+constexpr double kRadiusMm = 19.05;  // 1.5-inch sphere, 95 px across at 0.4 mm per pixel
 
 CameraModel BoothCamera(double distance_mm) {
   CameraModel c;
-  c.width_px = 640, c.height_px = 480, c.pixel_pitch_mm = 0.6, c.camera_distance_mm = distance_mm;
+  c.width_px = 1000, c.height_px = 750, c.pixel_pitch_mm = 0.4, c.camera_distance_mm = distance_mm;
   return c;
 }
 
@@ -127,8 +127,8 @@ TEST(CalibrateLights, OneSphereMovedBetweenRoundsFitsPosition) {
 TEST(CalibrateLights, NoSphereNamesTheFrame) {
   LightsOptions opt;
   opt.camera = BoothCamera(1500.0);
-  imaging::ImageF blank(640, 480, 1, 0.6f);
-  for (int x = 0; x < 640; ++x) blank.at(x, 10) = 0.1f;  // a line, not a disc
+  imaging::ImageF blank(1000, 750, 1, 0.6f);
+  for (int x = 0; x < 1000; ++x) blank.at(x, 10) = 0.1f;  // a line, not a disc
   auto cal = CalibrateLights({{"AZ090.png", "AZ090", blank}}, opt);
   ASSERT_FALSE(cal.ok());
   EXPECT_EQ(cal.error().code, ErrorCode::kNotFound);

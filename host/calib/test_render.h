@@ -48,46 +48,53 @@ inline imaging::ImageF RenderSphereFrame(const CameraModel& cam,
     }
     return background * lit / static_cast<double>(lamps.size());
   };
-  imaging::ImageF im(cam.width_px, cam.height_px, 1, static_cast<float>(background));
+  auto trace = [&](const Eigen::Vector2d& px) {
+    const Ray ray = PixelRay(cam, px);
+    double best_t = 1e300;
+    const RenderSphere* hit_sphere = nullptr;
+    Eigen::Vector3d hit;
+    for (const RenderSphere& s : spheres) {
+      auto h = IntersectSphere(ray, s.centre_mm, s.radius_mm);
+      if (h && (*h - ray.origin).norm() < best_t) best_t = (*h - ray.origin).norm(), hit = *h, hit_sphere = &s;
+    }
+    if (!hit_sphere) return card(ray.origin - ray.origin.z() / ray.direction.z() * ray.direction);
+    const Eigen::Vector3d n = (hit - hit_sphere->centre_mm) / hit_sphere->radius_mm;
+    const Eigen::Vector3d v = -ray.direction;
+    const Eigen::Vector3d refl = 2.0 * n.dot(v) * n - v;
+    double value = environment;
+    if (refl.z() < 0.0) value = mirror * card(hit - hit.z() / refl.z() * refl);
+    for (const RenderLamp& l : lamps) {
+      const Eigen::Vector3d to = l.distant ? l.position_mm.normalized() : (l.position_mm - hit).normalized();
+      const double ang_deg = std::atan2(refl.cross(to).norm(), refl.dot(to)) * 180.0 / M_PI;
+      value += l.peak * std::exp(-0.5 * std::pow(ang_deg / l.sigma_deg, 2));
+    }
+    return value;
+  };
+  // One sample per pixel everywhere (the card and its shadows vary slowly), ss×ss where a
+  // sphere's silhouette or highlight may fall.
+  imaging::ImageF im(cam.width_px, cam.height_px, 1);
+  std::vector<char> fine(static_cast<size_t>(cam.width_px) * cam.height_px, 0);
   for (const RenderSphere& s : spheres) {
     const Eigen::Vector2d c = Project(cam, s.centre_mm);
     const double depth = cam.orthographic() ? 1.0 : cam.camera_distance_mm - s.centre_mm.z();
     const double r_px = cam.orthographic() ? s.radius_mm / cam.pixel_pitch_mm
                                            : s.radius_mm * cam.focal_px() / depth;
-    const int x0 = std::max(0, static_cast<int>(c.x() - 3.5 * r_px - 3));
-    const int x1 = std::min(cam.width_px - 1, static_cast<int>(c.x() + 3.5 * r_px + 3));
-    const int y0 = std::max(0, static_cast<int>(c.y() - 3.5 * r_px - 3));
-    const int y1 = std::min(cam.height_px - 1, static_cast<int>(c.y() + 3.5 * r_px + 3));
-    for (int y = y0; y <= y1; ++y) {
-      for (int x = x0; x <= x1; ++x) {
-        double sum = 0.0;
-        for (int j = 0; j < ss; ++j) {
-          for (int i = 0; i < ss; ++i) {
-            const Eigen::Vector2d px(x - 0.5 + (i + 0.5) / ss, y - 0.5 + (j + 0.5) / ss);
-            const Ray ray = PixelRay(cam, px);
-            auto hit = IntersectSphere(ray, s.centre_mm, s.radius_mm);
-            if (!hit) {
-              const double t = -ray.origin.z() / ray.direction.z();
-              sum += card(ray.origin + t * ray.direction);
-              continue;
-            }
-            const Eigen::Vector3d n = (*hit - s.centre_mm) / s.radius_mm;
-            const Eigen::Vector3d v = -ray.direction;
-            const Eigen::Vector3d refl = 2.0 * n.dot(v) * n - v;
-            double value = environment;
-            if (refl.z() < 0.0) value = mirror * card(*hit - hit->z() / refl.z() * refl);
-            for (const RenderLamp& l : lamps) {
-              const Eigen::Vector3d to =
-                  l.distant ? l.position_mm.normalized() : (l.position_mm - *hit).normalized();
-              const double ang_deg =
-                  std::atan2(refl.cross(to).norm(), refl.dot(to)) * 180.0 / M_PI;
-              value += l.peak * std::exp(-0.5 * std::pow(ang_deg / l.sigma_deg, 2));
-            }
-            sum += value;
-          }
-        }
-        im.at(x, y) = static_cast<float>(std::min(1.0, sum / (ss * ss)));
+    for (int y = std::max(0, static_cast<int>(c.y() - 1.3 * r_px - 3));
+         y <= std::min(cam.height_px - 1, static_cast<int>(c.y() + 1.3 * r_px + 3)); ++y) {
+      for (int x = std::max(0, static_cast<int>(c.x() - 1.3 * r_px - 3));
+           x <= std::min(cam.width_px - 1, static_cast<int>(c.x() + 1.3 * r_px + 3)); ++x) {
+        fine[static_cast<size_t>(y) * cam.width_px + x] = 1;
       }
+    }
+  }
+  for (int y = 0; y < cam.height_px; ++y) {
+    for (int x = 0; x < cam.width_px; ++x) {
+      const int n = fine[static_cast<size_t>(y) * cam.width_px + x] ? ss : 1;
+      double sum = 0.0;
+      for (int j = 0; j < n; ++j) {
+        for (int i = 0; i < n; ++i) sum += trace({x - 0.5 + (i + 0.5) / n, y - 0.5 + (j + 0.5) / n});
+      }
+      im.at(x, y) = static_cast<float>(std::min(1.0, sum / (n * n)));
     }
   }
   return im;

@@ -169,28 +169,39 @@ ResampledPoints ResampleEvenly(const std::vector<TransformedSample>& samples, in
     }
   }
   if (!(rhi >= rlo)) return out;
-  Binning fine = BinByPhi(samples, bins, rlo, rhi, min_intensity);
+  const Binning fine = BinByPhi(samples, bins, rlo, rhi, min_intensity);
   for (size_t b = 0; b < fine.members.size(); ++b) {
-    std::vector<size_t>& m = fine.members[b];
+    const std::vector<size_t>& m = fine.members[b];
     if (m.empty() || !fine.reliable[b]) continue;
-    for (size_t i : m) out.reliable_samples += samples[i].intensity >= min_intensity ? 1 : 0;
-    std::sort(m.begin(), m.end(),
-              [&](size_t a, size_t c) { return samples[a].rho_s < samples[c].rho_s; });
-    const size_t n = m.size();
-    const size_t trim = n / 4;  // drop the lowest and highest quarter
-    const size_t first = trim, kept = n - 2 * trim;
+    // (ρ_S, φ) pairs of the bin, contiguous; selections below are O(n), no full sort.
+    std::vector<std::pair<double, double>> v;
+    v.reserve(m.size());
+    for (size_t i : m) {
+      out.reliable_samples += samples[i].intensity >= min_intensity ? 1 : 0;
+      v.emplace_back(samples[i].rho_s, samples[i].phi_rad);
+    }
+    const size_t n = v.size();
+    const size_t trim = n / 4;  // drop the lowest and highest quarter by ρ_S
+    const size_t first = trim, last = n - trim, kept = last - first;
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(first), v.end());
+    std::nth_element(v.begin() + static_cast<long>(first), v.begin() + static_cast<long>(last - 1),
+                     v.end());
+    // [first, last) now holds the central half (in no particular order); its median sample
+    // represents the bin in reports.
+    const size_t median = (n - 1) / 2;
+    std::nth_element(v.begin() + static_cast<long>(first), v.begin() + static_cast<long>(median),
+                     v.begin() + static_cast<long>(last));
+    out.bin_phi_rad.push_back(v[median].second);
+    out.bin_rho_s.push_back(v[median].first);
     const size_t take = std::min(kept, static_cast<size_t>(max_per_bin));
     const double weight = 1.0 / static_cast<double>(take);
     for (size_t t = 0; t < take; ++t) {
-      // Evenly spread picks over the kept range (all of it when kept ≤ max_per_bin).
+      // Evenly strided picks over the kept range (all of it when kept ≤ max_per_bin).
       const size_t idx = first + (t * kept) / take;
-      out.phi_rad.push_back(samples[m[idx]].phi_rad);
-      out.rho_s.push_back(samples[m[idx]].rho_s);
+      out.phi_rad.push_back(v[idx].second);
+      out.rho_s.push_back(v[idx].first);
       out.weight.push_back(weight);
     }
-    const size_t median = m[(n - 1) / 2];
-    out.bin_phi_rad.push_back(samples[median].phi_rad);
-    out.bin_rho_s.push_back(samples[median].rho_s);
     ++out.bins_used;
   }
   return out;

@@ -14,3 +14,11 @@ add_dependencies(impasto_fw_sim_test impasto-fw-sim)
 
 include(${CMAKE_CURRENT_SOURCE_DIR}/qemu.cmake)
 include(${CMAKE_CURRENT_SOURCE_DIR}/fuzz.cmake)
+
+# `impasto rig` end to end against the simulator (needs the impasto CLI built).
+if(TARGET impasto)
+  add_test(NAME cli_rig_against_sim
+    COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cli_rig_test.sh $<TARGET_FILE:impasto>
+            $<TARGET_FILE:impasto-fw-sim> ${CMAKE_SOURCE_DIR}/firmware/examples/quick_nine.json)
+  set_tests_properties(cli_rig_against_sim PROPERTIES TIMEOUT 60)
+endif()
