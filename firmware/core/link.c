@@ -44,7 +44,8 @@ static void SendStatus(fw_core* c, uint8_t seq, uint32_t now) {
                           .rx_frames = c->deframer.good_frames,
                           .rx_bad_frames = c->deframer.bad_frames,
                           .next_event_seq = c->event_seq,
-                          .reset_cause = c->reset_cause};
+                          .reset_cause = c->reset_cause,
+                          .tx_dropped = c->tx_dropped};
   uint8_t p[IMPASTO_MAX_PAYLOAD];
   fw_link_send(c, seq, IMPASTO_MSG_STATUS, p, (uint32_t)impasto_encode_status(&m, p, sizeof p));
 }

@@ -79,7 +79,7 @@ std::string VersionId(json manifest) {
 
 }  // namespace
 
-Result<WrittenBundle> WriteBundle(const BundleInputs& in, const fs::path& root) {
+static Result<WrittenBundle> WriteBundleImpl(const BundleInputs& in, const fs::path& root) {
   IMPASTO_ASSIGN_OR_RETURN(LightCalibration lights, ReadLightsJson(in.lights_json));
   std::error_code ec;
   fs::create_directories(root, ec);
@@ -287,6 +287,15 @@ static Result<Bundle> LoadBundleImpl(const fs::path& path) {
   }
   if (m.contains("basis")) b.basis_csv = dir / m["basis"].get<std::string>();
   return b;
+}
+
+Result<WrittenBundle> WriteBundle(const BundleInputs& in, const fs::path& root) {
+  try {  // a white.json with fields of the wrong JSON type throws inside nlohmann's accessors
+    return WriteBundleImpl(in, root);
+  } catch (const nlohmann::json::exception& e) {
+    return MakeError(ErrorCode::kParse, std::string("malformed input: ") + e.what(),
+                     in.white_dir.string());
+  }
 }
 
 Result<Bundle> LoadBundle(const fs::path& path) {

@@ -1,5 +1,6 @@
 // Reading lamp frames from a directory and the light file (lights.json).
 #include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -44,6 +45,9 @@ Result<std::vector<LightFrame>> ReadLightFrames(const fs::path& dir, double whit
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) {
     return MakeError(ErrorCode::kNotFound, "not a directory", dir.string());
+  }
+  if (!(white_level > 0.0) || !std::isfinite(white_level)) {
+    return MakeError(ErrorCode::kInvalidArgument, "white level must be positive", "--white-level");
   }
   if (fs::exists(dir / "manifest.json", ec)) {
     imaging::StackReadOptions ro;

@@ -192,6 +192,12 @@ Result<LinearityResult> MeasureLinearity(std::vector<ExposureFrame> frames,
         pairs.emplace_back(g * frames[k].exposure_ms, frames[k].image.data()[p * ch + c] - b);
       }
     }
+    if (pairs.size() < 100 * nf) {
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "too few pixels respond to light in channel " + std::to_string(c) +
+                           " (is the board in the frame and lit?)",
+                       frames.back().file);
+    }
     ChannelLinearity cl = Threshold(pairs, opt.max_departure);
     cl.threshold += b;
     cl.saturation_level += b;

@@ -10,6 +10,7 @@
 #include "calib/linearity.h"
 #include "common/atomic_file.h"
 #include "imaging/image_io.h"
+#include "imaging/stack_io.h"
 
 namespace impasto::calib {
 
@@ -36,6 +37,37 @@ Result<std::string> Slurp(const fs::path& p) {
 Result<ExposureSeries> ReadExposureSeries(const fs::path& dir) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return MakeError(ErrorCode::kNotFound, "not a directory", dir.string());
+  if (fs::exists(dir / "manifest.json", ec)) {
+    // A simulated series (`impasto simulate --scene linearity`): the manifest has the frames
+    // in exposure order; the exposures (capture settings, which a camera would put in EXIF)
+    // are in truth/truth.json as relative_exposure, in the same order.
+    const fs::path truth = dir / "truth" / "truth.json";
+    IMPASTO_ASSIGN_OR_RETURN(std::string text, Slurp(truth));
+    json t = json::parse(text, nullptr, false);
+    if (t.is_discarded() || !t.contains("scene_truth") || !t["scene_truth"].contains("exposures") ||
+        !t["scene_truth"]["exposures"].is_array()) {
+      return MakeError(ErrorCode::kParse, "no scene_truth.exposures: a stack needs its exposures",
+                       truth.string());
+    }
+    const json& ex = t["scene_truth"]["exposures"];
+    imaging::StackReadOptions ro;
+    ro.load_white = false;
+    IMPASTO_ASSIGN_OR_RETURN(imaging::Stack stack, imaging::ReadManifestStack(dir, ro));
+    if (ex.size() != stack.frames.size()) {
+      return MakeError(ErrorCode::kParse, "exposures and frames differ in number", truth.string());
+    }
+    ExposureSeries out;
+    for (size_t k = 0; k < ex.size(); ++k) {
+      if (!ex[k].contains("relative_exposure") || !ex[k]["relative_exposure"].is_number()) {
+        return MakeError(ErrorCode::kParse, "missing relative_exposure",
+                         truth.string() + ": exposures[" + std::to_string(k) + "]");
+      }
+      out.frames.push_back({stack.frames[k].file, ex[k]["relative_exposure"].get<double>(),
+                            std::move(stack.frames[k].image)});
+    }
+    if (stack.dark) out.dark = ExposureFrame{"dark (manifest)", 0.0, std::move(*stack.dark)};
+    return out;
+  }
   std::vector<std::pair<std::string, double>> list;  // file, exposure_ms
   const fs::path csv = dir / "series.csv";
   if (fs::exists(csv, ec)) {
@@ -125,7 +157,7 @@ Status WriteLinearityJson(const LinearityResult& r, const fs::path& path) {
   return WriteFileAtomically(path, j.dump(2) + "\n");
 }
 
-Result<LinearityResult> ReadLinearityJson(const fs::path& path) {
+static Result<LinearityResult> ReadLinearityJsonImpl(const fs::path& path) {
   IMPASTO_ASSIGN_OR_RETURN(std::string text, Slurp(path));
   json j = json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object() || j.value("format", "") != "impasto-linearity") {
@@ -143,6 +175,14 @@ Result<LinearityResult> ReadLinearityJson(const fs::path& path) {
                      path.string() + ": white_level");
   }
   return r;
+}
+
+Result<LinearityResult> ReadLinearityJson(const fs::path& path) {
+  try {  // wrong JSON types throw inside nlohmann's accessors: bad input, reported as such
+    return ReadLinearityJsonImpl(path);
+  } catch (const json::exception& e) {
+    return MakeError(ErrorCode::kParse, std::string("malformed linearity file: ") + e.what(), path.string());
+  }
 }
 
 }  // namespace impasto::calib

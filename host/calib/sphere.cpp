@@ -169,21 +169,46 @@ std::vector<Eigen::Vector2d> EdgePoints(const ImageF& im, const Eigen::Vector2d&
   return pts;
 }
 
-// Fit, drop points further than 3 robust sigmas (1.4826 MAD, at least 0.2 px), fit again.
-SphereOutline RobustFit(std::vector<Eigen::Vector2d> pts, bool ellipse) {
-  SphereOutline o = ellipse ? FitEllipse(pts) : FitCircle(pts);
-  for (int pass = 0; pass < 2; ++pass) {
-    std::vector<double> abs_res;
-    for (const auto& p : pts) abs_res.push_back(std::abs(OutlineResidual(o, p)));
-    const double sigma = std::max(0.2, 1.4826 * Median(abs_res));
-    std::vector<Eigen::Vector2d> kept;
-    for (size_t i = 0; i < pts.size(); ++i) {
-      if (abs_res[i] <= 3.0 * sigma) kept.push_back(pts[i]);
-    }
-    if (kept.size() < 12 || kept.size() == pts.size()) break;
-    pts = std::move(kept);
-    o = ellipse ? FitEllipse(pts) : FitCircle(pts);
+// Robust outline fit.  Rays where a cast shadow adjoins the silhouette find the shadow's edge
+// instead, a contiguous arc of outliers that a plain least-squares fit would follow, so:
+// first keep the points whose distance from the guessed centre is within 3 robust sigmas
+// (1.4826 MAD) of the median distance; then fit a circle and drop points beyond 3 robust
+// sigmas of its residuals (at least 0.2 px), a few times; the ellipse, when wanted, is fitted
+// last on the circle's inliers, with the same rejection.
+std::vector<Eigen::Vector2d> KeepWithin(const std::vector<Eigen::Vector2d>& pts,
+                                        const std::vector<double>& res, double min_sigma) {
+  std::vector<double> abs_res;
+  for (double r : res) abs_res.push_back(std::abs(r));
+  const double sigma = std::max(min_sigma, 1.4826 * Median(abs_res));
+  std::vector<Eigen::Vector2d> kept;
+  for (size_t i = 0; i < pts.size(); ++i) {
+    if (std::abs(res[i]) <= 3.0 * sigma) kept.push_back(pts[i]);
   }
+  return kept;
+}
+
+SphereOutline RobustFit(std::vector<Eigen::Vector2d> pts, bool ellipse, const Eigen::Vector2d& guess) {
+  std::vector<double> rho;
+  for (const auto& p : pts) rho.push_back((p - guess).norm());
+  const double med = Median(rho);
+  for (double& r : rho) r -= med;
+  auto kept = KeepWithin(pts, rho, 0.5);
+  if (kept.size() >= 12) pts = std::move(kept);
+  auto refine = [&pts](SphereOutline o, bool as_ellipse, int passes) {
+    for (int pass = 0; pass < passes; ++pass) {
+      std::vector<double> res;
+      for (const auto& p : pts) res.push_back(OutlineResidual(o, p));
+      auto next = KeepWithin(pts, res, 0.2);
+      if (next.size() < 12) break;
+      const bool same = next.size() == pts.size();
+      pts = std::move(next);
+      o = as_ellipse ? FitEllipse(pts) : FitCircle(pts);
+      if (same) break;
+    }
+    return o;
+  };
+  SphereOutline o = refine(FitCircle(pts), false, 5);
+  if (ellipse) o = refine(FitEllipse(pts), true, 3);
   double sq = 0.0;
   for (const auto& p : pts) sq += std::pow(OutlineResidual(o, p), 2);
   o.fit_rms_px = std::sqrt(sq / static_cast<double>(pts.size()));
@@ -261,7 +286,7 @@ Result<std::vector<SphereOutline>> DetectSpheres(const ImageF& im, bool fit_elli
         ok = false;
         break;
       }
-      o = RobustFit(std::move(pts), fit_ellipse);
+      o = RobustFit(std::move(pts), fit_ellipse, o.centre_px);
       ok = std::isfinite(o.radius_px()) && o.radius_px() > 0.0;
     }
     if (ok && o.fit_rms_px < 0.1 * o.radius_px()) found.push_back(o);

@@ -72,7 +72,8 @@ Result<WhiteCalibration> CalibrateWhite(const std::vector<FrameSet>& sets,
                                         const WhiteOptions& options);
 
 // Directory layout: <lamp>.tif or <lamp>@<k>.tif (several frames of one lamp), dark*.tif for
-// the dark frames (png or tif).  Sets in order of lamp name.
+// the dark frames (png or tif); sets in order of lamp name.  A directory with a stack
+// manifest (the simulator's --scene white) gives one frame per lamp and its dark frame.
 Result<std::vector<FrameSet>> ReadFrameSets(const std::filesystem::path& dir,
                                             std::optional<FrameSet>* dark);
 

@@ -7,6 +7,7 @@
 #include "calib/white.h"
 #include "common/atomic_file.h"
 #include "imaging/image_io.h"
+#include "imaging/stack_io.h"
 
 namespace impasto::calib {
 
@@ -16,6 +17,19 @@ using nlohmann::json;
 Result<std::vector<FrameSet>> ReadFrameSets(const fs::path& dir, std::optional<FrameSet>* dark) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) return MakeError(ErrorCode::kNotFound, "not a directory", dir.string());
+  if (fs::exists(dir / "manifest.json", ec)) {
+    // A stack (the simulator's --scene white): each frame is one lamp's board, plus its dark.
+    imaging::StackReadOptions ro;
+    ro.load_white = false;
+    IMPASTO_ASSIGN_OR_RETURN(imaging::Stack stack, imaging::ReadManifestStack(dir, ro));
+    std::vector<FrameSet> out;
+    for (imaging::Frame& f : stack.frames) {
+      const std::string lamp = f.lamp.name.empty() ? fs::path(f.file).stem().string() : f.lamp.name;
+      out.push_back(FrameSet{lamp, {f.file}, {std::move(f.image)}});
+    }
+    if (stack.dark) *dark = FrameSet{"dark", {"dark (manifest)"}, {std::move(*stack.dark)}};
+    return out;
+  }
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string x = e.path().extension().string();

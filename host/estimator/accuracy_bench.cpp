@@ -67,18 +67,22 @@ nlohmann::json RunDiligent(const std::filesystem::path& root, bool sweep) {
     }
     auto variants = Variants();
     if (sweep) {
-      for (double cone : {6.0, 10.0, 14.0, 18.0, 24.0}) {
-        for (double f : {0.05, 0.1}) {
-          EstimatorOptions o;
-          o.specular_cone_deg = cone;
-          o.outlier_fraction = f;
-          o.highlight_fraction = f;
-          char name[96];
-          std::snprintf(name, sizeof name, "sweep cone=%.0f f=%.2f", cone, f);
-          variants.push_back({name, o});
+      for (double f : {0.15, 0.3}) {
+        for (int k : {50, 60}) {
+          for (int lum : {2, 3}) {
+            EstimatorOptions o;
+            o.specular_cone_drops = lum;
+            o.specular_cone_deg = k;
+            o.outlier_fraction = 0.15;
+            o.highlight_fraction = f;
+            char name[96];
+            std::snprintf(name, sizeof name, "sweep hi=%.2f cone=%d drops=%d", f, k, lum);
+            variants.push_back({name, o});
+          }
         }
       }
     }
+    impasto::imaging::ImageF paper_valid;
     for (auto& v : variants) {
       v.options.fit_specular = false;
       auto est = impasto::estimator::Estimate(*stack, v.options);
@@ -92,11 +96,28 @@ nlohmann::json RunDiligent(const std::filesystem::path& root, bool sweep) {
         out[object][v.name] = {{"error", e.error().ToString()}};
         continue;
       }
-      out[object][v.name] = {{"mean_deg", e->mean_deg},     {"median_deg", e->median_deg},
-                             {"p95_deg", e->p95_deg},       {"flagged_fraction", e->flagged_fraction},
-                             {"pixels", e->pixels}};
-      std::fprintf(stderr, "%-8s %-40s mean %6.3f median %6.3f p95 %6.3f flagged %.4f\n", object,
-                   v.name.c_str(), e->mean_deg, e->median_deg, e->p95_deg, e->flagged_fraction);
+      if (v.options.selection == Selection::kPaperRule) paper_valid = est->archive.confidence;
+      double common_median = 0.0;
+      if (!paper_valid.empty()) {
+        // The same pixel set as the paper's rule (it flags ~5-7 % invalid): the fair median.
+        impasto::archive::Archive masked = est->archive;
+        for (size_t i = 0; i < masked.confidence.samples().size(); ++i)
+          if (paper_valid.samples()[i] <= 0.0f) masked.confidence.samples()[i] = 0.0f;
+        auto ec = impasto::estimator::CompareNormals(masked, *truth, mask);
+        if (ec.ok()) {
+          common_median = ec->median_deg;
+          out[object][v.name]["on_paper_valid_pixels"] = {{"mean_deg", ec->mean_deg}, {"median_deg", ec->median_deg}};
+        }
+      }
+      auto& row = out[object][v.name];
+      row["mean_deg"] = e->mean_deg;
+      row["median_deg"] = e->median_deg;
+      row["p95_deg"] = e->p95_deg;
+      row["flagged_fraction"] = e->flagged_fraction;
+      row["pixels"] = e->pixels;
+      std::fprintf(stderr, "%-8s %-40s mean %6.3f median %6.3f p95 %6.3f flagged %.4f | paper-valid median %.3f\n",
+                   object, v.name.c_str(), e->mean_deg, e->median_deg, e->p95_deg, e->flagged_fraction,
+                   common_median);
     }
   }
   return out;

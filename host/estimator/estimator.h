@@ -38,11 +38,12 @@ struct EstimatorOptions {
   int min_kept = 4;                // lights kept at least (when that many are usable)
   double max_sqrt_cond = 6.0;      // √cond(LᵀL) bound of the kept lights
   int max_rejections = 3;          // residual rejections per pixel at most
-  double outlier_fraction = 0.1;   // reject a darker-than-predicted sample (LOO residual)
+  double outlier_fraction = 0.15;  // reject a darker-than-predicted sample (LOO residual)
                                    // beyond this × albedo
-  double highlight_fraction = 0.1; // reject a brighter-than-predicted sample beyond this × albedo
-  double specular_cone_deg = 0.0;  // kRobust: drop a brighter-than-predicted sample whose half
+  double highlight_fraction = 0.3; // reject a brighter-than-predicted sample beyond this × albedo
+  double specular_cone_deg = 50.0; // kRobust: drop a brighter-than-predicted sample whose half
                                    // vector is within this of the normal (0 = off)
+  int specular_cone_drops = 3;      // at most this many such drops per pixel
   double saturation_fraction = 0.98;  // raw ≥ this × white_level is clipped
   double noise_floor_codes = -1.0;    // (I − dark) below this is shadow; < 0: 5√2 σ_read of dark
   int specular_max_pixels = 4'000'000;  // the lobe fit samples a grid of at most this many

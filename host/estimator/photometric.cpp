@@ -109,6 +109,7 @@ SelectionParams ResolveSelection(const EstimatorOptions& o) {
   p.max_rejections = std::max(0, o.max_rejections);
   p.outlier_fraction = static_cast<float>(o.outlier_fraction);
   p.highlight_fraction = static_cast<float>(o.highlight_fraction);
+  p.specular_cone_drops = std::max(0, o.specular_cone_drops);
   p.specular_cone_cos = o.selection == Selection::kRobust && o.specular_cone_deg > 0.0
                             ? static_cast<float>(std::cos(o.specular_cone_deg * M_PI / 180.0))
                             : 1.0f;

@@ -76,6 +76,7 @@ struct SelectionParams {
   float outlier_fraction = 0.1f;   // reject a darker-than-predicted sample beyond this × albedo
   float highlight_fraction = 0.1f; // reject a brighter-than-predicted sample beyond this × albedo
   float specular_cone_cos = 1.0f;  // cos of the half-vector cone of model-based rejection (1 = off)
+  int specular_cone_drops = 1;      // model-based rejections per pixel at most
   float min_cos_reflectance = 0.05f;  // eq. (6) divides by cos θ: skip grazing samples
 };
 SelectionParams ResolveSelection(const EstimatorOptions& options);

@@ -129,7 +129,7 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
   // the normal meets the half vector q_j = (l_j + v)/|l_j + v|; a kept sample whose q_j lies
   // within `specular_cone` of the current normal and that is brighter than the others predict
   // (positive leave-one-out residual) is a highlight, whatever its size.
-  if (p.specular_cone_cos < 1.0f) {
+  for (int drop = 0; drop < p.specular_cone_drops && p.specular_cone_cos < 1.0f; ++drop) {
     const SubsetSolve& sol = solver.Get(mask, kept);
     const int floor_count = p.enforce_min_kept ? std::max(3, std::min(p.min_kept, usable)) : 3;
     if (sol.solvable) {

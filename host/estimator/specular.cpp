@@ -31,6 +31,10 @@ constexpr double kMinPhiSpanRad = 0.01;
 constexpr double kMaxGammaRelativeError = 0.25;
 // Samples per φ bin handed to the least squares (bounds the fit's cost at ~4k residuals).
 constexpr int kMaxPerBin = 64;
+// Candidates beyond this are thinned by a regular stride before anything else: a million
+// samples still put ~15k in each of 64 φ bins, far more than the 64 kept per bin, and keep
+// the whole fit well under the 1 s for a painting.
+constexpr size_t kMaxCandidates = 1'000'000;
 
 SpecularFitResult Decline(SpecularFitResult r, std::string reason) {
   r.lobe.present = false;
@@ -160,15 +164,26 @@ Result<SpecularFitResult> FitSpecularLobe(const SpecularFitInput& input,
   SpecularFitResult result;
   result.lobe.refractive_index = input.refractive_index;
 
+  std::vector<SpecularCandidate> thinned;
+  const std::vector<SpecularCandidate>* candidates = &input.candidates;
+  if (input.candidates.size() > kMaxCandidates) {
+    const size_t stride = (input.candidates.size() + kMaxCandidates - 1) / kMaxCandidates;
+    for (size_t k = 0; k < input.candidates.size(); k += stride) {
+      thinned.push_back(input.candidates[k]);
+    }
+    candidates = &thinned;
+  }
+
   // §5.2: smooth the normal field in 2-D, drop normals tilted past 50°, then eq. (17).
   const std::vector<Eigen::Vector3d> smoothed =
-      SmoothedNormalsAt(normals, input.candidates, options.smoothing_sigma_px);
+      SmoothedNormalsAt(normals, *candidates, options.smoothing_sigma_px);
   const double min_cos_tilt = std::cos(options.max_tilt_deg * M_PI / 180.0);
   std::vector<TransformedSample> samples;
-  for (size_t k = 0; k < input.candidates.size(); ++k) {
+  samples.reserve(candidates->size());
+  for (size_t k = 0; k < candidates->size(); ++k) {
     const Eigen::Vector3d& n = smoothed[k];
     if (n.squaredNorm() == 0.0 || n.dot(view) < min_cos_tilt) continue;
-    const SpecularCandidate& c = input.candidates[k];
+    const SpecularCandidate& c = (*candidates)[k];
     // Every usable sample enters the binning, faint ones too: the reliability threshold
     // min_rho_s is applied to each φ bin's median (see ResampleEvenly), so that the faint
     // majority of a far-tail bin outvotes the few outliers that rise above the threshold.

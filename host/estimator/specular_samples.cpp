@@ -2,6 +2,7 @@
 #include "estimator/specular_samples.h"
 
 #include <algorithm>
+#include <utility>
 #include <cmath>
 #include <numeric>
 

@@ -11,6 +11,7 @@ impasto_library(impasto_render
     exports.cpp
     ptm.cpp
     render_command.cpp
+    predict.cpp
     view.cpp
     response.cpp
     render.cpp
@@ -39,6 +40,13 @@ function(impasto_render_link_sim)
     target_link_libraries(impasto_render_test PRIVATE impasto_sim)
     target_compile_definitions(impasto_render_test PRIVATE IMPASTO_HAVE_SIM=1)
   endif()
+  # Held-out-light prediction versus PTM on real data: needs the estimator (a tool, not a
+  # dependency of impasto_render).
+  if(TARGET impasto_estimator)
+    add_executable(predict_bench ${CMAKE_CURRENT_FUNCTION_LIST_DIR}/predict_bench.cpp)
+    target_link_libraries(predict_bench PRIVATE impasto_render impasto_estimator)
+    impasto_warnings(predict_bench)
+  endif()
 endfunction()
 cmake_language(DEFER DIRECTORY ${CMAKE_SOURCE_DIR} CALL impasto_render_link_sim)
 
@@ -49,3 +57,7 @@ add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE impasto_render benchmark::benchmark)
 impasto_warnings(render_bench)
 endif()
+
+# The hot loops: sqrt without the errno branch (inputs are validated, results checked for
+# finiteness), so GCC emits the instruction inline.  No other fast-math semantics.
+set_source_files_properties(render.cpp scene.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno")

@@ -39,17 +39,20 @@ const BenchScene& Scene() {
   return *scene;
 }
 
-void Run(benchmark::State& state, RenderPath path, bool perspective, int w, int h) {
+void Run(benchmark::State& state, RenderPath path, bool perspective, int w, int h,
+         int threads = 0) {
   const BenchScene& s = Scene();
   View view;
   if (perspective) view = View{false, 30.0, 60.0, 0.0, 40.0};
   const Camera cam = *Camera::Create(view, s.canvas.width_mm(), s.canvas.height_mm(), w, h);
   RenderOptions opt;
   opt.path = path;
+  opt.threads = threads;
   for (auto _ : state) {
     auto img = Render(s.canvas, s.material, s.lighting, cam, s.response, opt);
     benchmark::DoNotOptimize(img);
   }
+  // Per second of the benchmark's clock: wall time with UseRealTime, else main-thread CPU.
   state.counters["MPix/s"] = benchmark::Counter(static_cast<double>(w) * h * 1e-6,
                                                 benchmark::Counter::kIsIterationInvariantRate);
 }
@@ -57,7 +60,21 @@ void Run(benchmark::State& state, RenderPath path, bool perspective, int w, int 
 void BM_Fast4kOrtho(benchmark::State& st) { Run(st, RenderPath::kFast, false, 3840, 2160); }
 void BM_Fast4kPerspective(benchmark::State& st) { Run(st, RenderPath::kFast, true, 3840, 2160); }
 void BM_SpectralHdOrtho(benchmark::State& st) { Run(st, RenderPath::kSpectral, false, 1920, 1080); }
+// One thread, timed in CPU time: the per-core figure, immune to other processes on a shared
+// machine (the 2-core figure is about twice it: rows are independent).
+void BM_Fast4kOrthoOneCoreCpu(benchmark::State& st) {
+  Run(st, RenderPath::kFast, false, 3840, 2160, 1);
+}
+void BM_Fast4kPerspectiveOneCoreCpu(benchmark::State& st) {
+  Run(st, RenderPath::kFast, true, 3840, 2160, 1);
+}
+void BM_SpectralHdOrthoOneCoreCpu(benchmark::State& st) {
+  Run(st, RenderPath::kSpectral, false, 1920, 1080, 1);
+}
 BENCHMARK(BM_Fast4kOrtho)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_Fast4kOrthoOneCoreCpu)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Fast4kPerspectiveOneCoreCpu)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SpectralHdOrthoOneCoreCpu)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_Fast4kPerspective)->Unit(benchmark::kMillisecond)->UseRealTime();
 BENCHMARK(BM_SpectralHdOrtho)->Unit(benchmark::kMillisecond)->UseRealTime();
 

@@ -22,8 +22,17 @@ RigClient::Impl::Impl(RigOptions options) : options_(std::move(options)) {
 }
 
 RigClient::Impl::~Impl() {
-  stop_ = true;
+  {
+    std::lock_guard<std::mutex> lock(stop_mu_);  // no lost wake-up for the supervisor
+    stop_ = true;
+  }
   stop_cv_.notify_all();
+  {
+    std::lock_guard<std::mutex> lock(mu_);  // callers blocked on a reply or a slot return now
+    reply_cv_.notify_all();
+    window_cv_.notify_all();
+    event_cv_.notify_all();
+  }
   {
     std::lock_guard<std::mutex> lock(transport_mu_);
     if (transport_) transport_->Interrupt();

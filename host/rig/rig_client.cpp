@@ -75,7 +75,7 @@ Result<ControllerStatus> RigClient::Impl::Status_() {
                                        "GET_STATUS")));
   return ControllerStatus{m.state, m.shutdown_reason, m.shutdown_detail, m.lamp_mask,
                           m.inputs, m.step_index, m.mcu_ticks, m.rx_frames,
-                          m.rx_bad_frames, m.next_event_seq, m.reset_cause};
+                          m.rx_bad_frames, m.next_event_seq, m.reset_cause, m.tx_dropped};
 }
 
 Result<uint32_t> RigClient::Impl::Heartbeat() {
@@ -273,13 +273,13 @@ std::string DescribeStatus(const ControllerStatus& s) {
   char buf[256];
   std::snprintf(buf, sizeof buf,
                 "state=%s lamps=0x%03x door=%s xsync=%d trigger=%d shutdown=%s(%u) "
-                "reset=%s ticks=%u rx_frames=%u rx_bad=%u",
+                "reset=%s ticks=%u rx_frames=%u rx_bad=%u tx_dropped=%u",
                 impasto_state_name(s.state), s.lamp_mask,
                 (s.inputs & IMPASTO_INPUT_DOOR_OPEN) ? "open" : "closed",
                 (s.inputs & IMPASTO_INPUT_XSYNC) != 0, (s.inputs & IMPASTO_INPUT_TRIGGER) != 0,
                 impasto_shutdown_reason_name(s.shutdown_reason), s.shutdown_detail,
                 impasto_reset_cause_name(s.reset_cause), s.mcu_ticks, s.rx_frames,
-                s.rx_bad_frames);
+                s.rx_bad_frames, s.tx_dropped);
   return buf;
 }
 

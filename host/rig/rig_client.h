@@ -58,6 +58,7 @@ struct ControllerStatus {
   uint32_t rx_bad_frames = 0;
   uint16_t next_event_seq = 0;
   uint8_t reset_cause = 0;
+  uint32_t tx_dropped = 0;  // frames the controller could not queue (its TX ring was full)
 };
 
 struct LampDose {

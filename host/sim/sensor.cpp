@@ -23,11 +23,20 @@ double SensorModel::Response(double e) const {
 
 uint16_t SensorModel::Capture(double expected_electrons, Rng& rng) const {
   double e = std::max(0.0, expected_electrons);
+  const double read_e = config_.read_noise_e;
+  // Fast path: in the normal regime of shot noise (rng.h) and 8σ below the knee, shot and
+  // read noise are two independent Gaussians, i.e. one of variance μ + σ_r²; no clipping or
+  // knee can be reached (8σ: probability < 1e-15).  Same distribution, half the draws.
+  if (config_.shot_noise && e >= kPoissonNormalAbove &&
+      e + 8.0 * std::sqrt(e) < knee_e_ && knee_e_ <= config_.full_well_e) {
+    const double dn = black_dn_ + (e + std::sqrt(e + read_e * read_e) * rng.Normal()) / gain_;
+    return static_cast<uint16_t>(std::clamp(std::nearbyint(dn), 0.0, white_dn_));
+  }
   if (config_.shot_noise) e = static_cast<double>(rng.Poisson(e));
   // Saturation happens in the pixel well, before the read-out electronics add their noise.
   e = std::min(Response(e), config_.full_well_e);
   double dn = black_dn_ + e / gain_;
-  if (config_.read_noise_e > 0.0) dn += rng.Normal() * config_.read_noise_e / gain_;
+  if (read_e > 0.0) dn += rng.Normal() * read_e / gain_;
   // A full well reads as the white level whatever the read noise (the ADC clips).
   if (e >= config_.full_well_e) dn = white_dn_;
   return static_cast<uint16_t>(std::clamp(std::nearbyint(dn), 0.0, white_dn_));

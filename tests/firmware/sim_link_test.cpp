@@ -145,6 +145,27 @@ TEST_F(SimLinkTest, LossyLinkIsRepairedAndLostEventsAreCounted) {
   EXPECT_EQ(st.timeouts, 0u);
 }
 
+TEST_F(SimLinkTest, ConcurrentCallersShareTheWindow) {
+  rig::RigOptions o;
+  o.port = "unix:" + link_;
+  o.window = 4;
+  auto c = rig::RigClient::Connect(o);
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  std::atomic<int> ok{0};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 8; ++t) {  // 8 callers, 4 slots: half wait for a slot each time
+    threads.emplace_back([&, t] {
+      for (int i = 0; i < 25; ++i) {
+        auto dose = (*c)->GetDose((t + i) % 9);
+        if (dose.ok() && dose->lamp == (t + i) % 9) ok++;
+      }
+    });
+  }
+  for (auto& th : threads) th.join();
+  EXPECT_EQ(ok.load(), 200);  // every reply reached the caller that asked for it
+  EXPECT_EQ((*c)->Stats().timeouts, 0u);
+}
+
 TEST_F(SimLinkTest, GarbageAndBadFramesNeverLightALamp) {
   int fd = ConnectUnix(link_);
   ASSERT_GE(fd, 0);

@@ -54,6 +54,12 @@ bool board_link_write(const uint8_t* data, size_t len) {
   while (off < len) {
     ssize_t n = send(g_pins.link_fd, data + off, len - off, MSG_NOSIGNAL);
     if (n < 0 && errno == EINTR) continue;
+    if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK)) {
+      /* The host stopped reading: drop rather than stall the core (as the MCU's full TX
+       * ring does).  A frame cut short here is a bad frame to the host, which resyncs. */
+      g_pins.tx_dropped++;
+      return false;
+    }
     if (n < 0) {
       /* Non-socket fds (a pty) cannot take send(); fall back to write(). */
       if (errno == ENOTSOCK) n = write(g_pins.link_fd, data + off, len - off);

@@ -9,6 +9,7 @@
 #define _XOPEN_SOURCE 700
 #define _DEFAULT_SOURCE
 #include <arpa/inet.h>
+#include <errno.h>
 #include <fcntl.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -163,6 +164,7 @@ int main(int argc, char** argv) {
     if (i_link_listen >= 0 && (fds[i_link_listen].revents & POLLIN)) {
       int fd = accept(link_listen, NULL, NULL);
       if (fd >= 0) {
+        fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK); /* a stalled host never blocks us */
         if (g_pins.link_fd >= 0) close(g_pins.link_fd);
         g_pins.link_fd = fd;
       }
@@ -172,7 +174,7 @@ int main(int argc, char** argv) {
       ssize_t got = read(g_pins.link_fd, buf, sizeof buf);
       if (got > 0) {
         fw_core_rx(&core, buf, (uint32_t)got, now);
-      } else if (link_listen >= 0) {
+      } else if (link_listen >= 0 && (got == 0 || (errno != EAGAIN && errno != EINTR))) {
         close(g_pins.link_fd); /* host gone; the heartbeat rule decides what that means */
         g_pins.link_fd = -1;
       }
