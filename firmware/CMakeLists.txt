@@ -46,5 +46,14 @@ if(IMPASTO_WITH_FIRMWARE)
       USES_TERMINAL_BUILD ON)
     set(IMPASTO_FW_ELF ${CMAKE_BINARY_DIR}/firmware/impasto-fw-stm32f405.elf
         CACHE INTERNAL "the cross-built firmware image")
+    # Flash and RAM use on every build, not only when the image relinks.
+    find_program(IMPASTO_ARM_SIZE arm-none-eabi-size)
+    if(IMPASTO_ARM_SIZE)
+      ExternalProject_Add_Step(impasto_fw_stm32f405 size
+        COMMAND ${CMAKE_COMMAND} -DSIZE=${IMPASTO_ARM_SIZE} -DELF=${IMPASTO_FW_ELF}
+                -P ${CMAKE_CURRENT_SOURCE_DIR}/board/stm32f405/print_usage.cmake
+        DEPENDEES build
+        ALWAYS ON)
+    endif()
   endif()
 endif()

@@ -60,7 +60,9 @@ impasto_deframe_result impasto_deframer_push(impasto_deframer* d, uint8_t byte,
 const char* impasto_deframe_result_name(impasto_deframe_result r);
 
 /* Sequence numbers for commands run 1..255 and skip 0 (0 marks events). */
-static inline uint8_t impasto_next_seq(uint8_t seq) { return seq == 255u ? 1u : (uint8_t)(seq + 1u); }
+static inline uint8_t impasto_next_seq(uint8_t seq) {
+  return seq == 255u ? 1u : (uint8_t)(seq + 1u);
+}
 
 #ifdef __cplusplus
 }

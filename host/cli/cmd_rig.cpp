@@ -144,7 +144,9 @@ void Register_rig(CLI::App& app, CommandContext& ctx) {
   rig->add_subcommand("status", "Print state, inputs, shutdown reason and per-lamp dose")
       ->callback([&ctx, args] { Run(ctx, *args, "status"); });
   auto* seq = rig->add_subcommand("sequence", "Load and run a JSON sequence, printing its events");
-  seq->add_option("file", args->sequence_file, "Sequence JSON")->required()->check(CLI::ExistingFile);
+  seq->add_option("file", args->sequence_file, "Sequence JSON")
+      ->required()
+      ->check(CLI::ExistingFile);
   seq->add_option("--timeout-s", args->timeout_s, "Give up (and abort) after this long");
   seq->callback([&ctx, args] { Run(ctx, *args, "sequence"); });
   auto* lamp = rig->add_subcommand("lamp", "Switch one lamp: lamp N on|off");

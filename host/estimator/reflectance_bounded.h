@@ -19,7 +19,8 @@ struct BoundedQpResult {
 
 // Minimises ½σᵀQσ − cᵀσ subject to lo ≤ (Bσ)_λ ≤ hi for every λ, by the primal active-set
 // method (Nocedal & Wright, Numerical Optimization, 2nd ed., Algorithm 16.3) started from a
-// strictly feasible `start`.  Q must be symmetric positive definite.  At most 3 constraints
+// feasible `start` (replaced by the basis's mid-range grey when `start` lies on a bound and
+// that grey is strictly inside: starting on a degenerate vertex can make the method cycle).  Q must be symmetric positive definite.  At most 3 constraints
 // are active at once (3 unknowns), so each step solves a KKT system of size ≤ 6.  The result
 // is always feasible (to round-off) and finite.
 BoundedQpResult SolveBoundedQp(const Eigen::Matrix3d& q, const Eigen::Vector3d& c,

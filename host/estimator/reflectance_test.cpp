@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <random>
 
+#include <Eigen/Dense>
 #include <gtest/gtest.h>
 
 #include "estimator/reflectance_bounded.h"
@@ -207,6 +208,59 @@ TEST(ReflectanceTest, OutOfGamutMeasurementGivesTheBoundedLeastSquaresOptimum) {
     EXPECT_GE(objective(x), best - 1e-12);
   }
   EXPECT_GT(feasible, 10);
+}
+
+TEST(ReflectanceTest, ActiveSetStepMeetsTheKktConditionsOnRandomOutOfBoundsData) {
+  const Fixture f = Load();
+  BasisMatrix b;
+  for (int l = 0; l < kN; ++l) {
+    for (int c = 0; c < 3; ++c) b(l, c) = f.basis.functions[static_cast<size_t>(c)][l];
+  }
+  std::mt19937 rng(17);
+  std::normal_distribution<double> g(0.0, 3.0);
+  const Eigen::Matrix3d q = Eigen::Matrix3d::Identity();  // min ½‖σ − c‖²: projection of c
+  int active_cases = 0;
+  for (int t = 0; t < 100; ++t) {
+    const Eigen::Vector3d c(g(rng), g(rng), g(rng));
+    const BoundedQpResult r = SolveBoundedQp(q, c, b, 0.0, 1.0, Eigen::Vector3d::Zero());
+    ASSERT_TRUE(r.converged) << "t = " << t << " c = " << c.transpose() << " sigma = "
+                             << r.sigma.transpose() << " iterations " << r.iterations
+                             << " S range " << (b * r.sigma).minCoeff() << " "
+                             << (b * r.sigma).maxCoeff();
+    const Eigen::Matrix<double, kN, 1> s = b * r.sigma;
+    EXPECT_GE(s.minCoeff(), -1e-9);  // feasible to the solver's 1e-10 tolerance
+    EXPECT_LE(s.maxCoeff(), 1.0 + 1e-9);
+    // KKT, checked independently of the solver's multipliers: the gradient σ − c must be a
+    // non-negative combination of the active constraints' normals (a_i = B_λ for Ŝ(λ) ≥ 0,
+    // −B_λ for Ŝ(λ) ≤ 1).  Non-negative least squares over those normals must leave no
+    // residual; solved here by brute force over subsets of ≤ 3 active constraints.
+    std::vector<Eigen::Vector3d> normals;
+    for (int l = 0; l < kN; ++l) {
+      if (std::abs(s(l)) < 1e-8) normals.push_back(b.row(l).transpose());
+      if (std::abs(s(l) - 1.0) < 1e-8) normals.push_back(-b.row(l).transpose());
+    }
+    const Eigen::Vector3d grad = r.sigma - c;
+    if (normals.empty()) {
+      EXPECT_LT(grad.norm(), 1e-9);
+      continue;
+    }
+    ++active_cases;
+    double best = grad.norm();
+    const size_t m = normals.size();
+    for (size_t i = 0; i < m; ++i) {
+      for (size_t j = i; j < m; ++j) {
+        for (size_t k = j; k < m; ++k) {
+          Eigen::Matrix3d a;
+          a << normals[i], normals[j], normals[k];
+          const Eigen::Vector3d mu = a.completeOrthogonalDecomposition().solve(grad);
+          if (mu.minCoeff() < -1e-9) continue;
+          best = std::min(best, (a * mu - grad).norm());
+        }
+      }
+    }
+    EXPECT_LT(best, 1e-8 * (1.0 + c.norm())) << "t = " << t;
+  }
+  EXPECT_GT(active_cases, 50);
 }
 
 TEST(ReflectanceTest, NanOrInfInTheMeasurementNeverReachesTheOutput) {

@@ -35,7 +35,7 @@ Stack MakeStack(int frames = 3) {
     s.frames.push_back(std::move(f));
     s.white.push_back(Noise(8, 6, 3, 100u + static_cast<unsigned>(i)));
   }
-  s.frames[1].lamp.position_mm = Eigen::Vector3d(350.0, -20.5, 600.0);
+  if (frames > 1) s.frames[1].lamp.position_mm = Eigen::Vector3d(350.0, -20.5, 600.0);
   s.dark = Noise(8, 6, 3, 7);
   s.mask = ImageU16(8, 6, 1, 65535);
   s.mask->at(0, 0) = 0;

@@ -57,7 +57,3 @@ add_executable(render_bench render_bench.cpp)
 target_link_libraries(render_bench PRIVATE impasto_render benchmark::benchmark)
 impasto_warnings(render_bench)
 endif()
-
-# The hot loops: sqrt without the errno branch (inputs are validated, results checked for
-# finiteness), so GCC emits the instruction inline.  No other fast-math semantics.
-set_source_files_properties(render.cpp scene.cpp PROPERTIES COMPILE_OPTIONS "-fno-math-errno")

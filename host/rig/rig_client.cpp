@@ -196,8 +196,9 @@ Status RigClient::SetLamp(int lamp, bool on) {
   }
   impasto_msg_set_lamp m{static_cast<uint8_t>(lamp), static_cast<uint8_t>(on), 0};
   uint8_t p[IMPASTO_MAX_PAYLOAD];
-  return ExpectAck(impl_->Command(IMPASTO_MSG_SET_LAMP, p, impasto_encode_set_lamp(&m, p, sizeof p)),
-                   "SET_LAMP");
+  return ExpectAck(
+      impl_->Command(IMPASTO_MSG_SET_LAMP, p, impasto_encode_set_lamp(&m, p, sizeof p)),
+      "SET_LAMP");
 }
 
 Status RigClient::LoadSequence(const std::vector<SequenceStep>& steps) {
@@ -250,14 +251,17 @@ Result<LampDose> RigClient::GetDose(int lamp) {
   }
   impasto_msg_get_dose m{static_cast<uint8_t>(lamp), 0};
   uint8_t p[IMPASTO_MAX_PAYLOAD];
-  IMPASTO_ASSIGN_OR_RETURN(impasto_frame f, impl_->Command(IMPASTO_MSG_GET_DOSE, p,
-                                                           impasto_encode_get_dose(&m, p, sizeof p)));
-  IMPASTO_ASSIGN_OR_RETURN(auto d, (DecodeReply<impasto_msg_dose>(f, IMPASTO_MSG_DOSE,
-                                                                  impasto_decode_dose, "GET_DOSE")));
+  IMPASTO_ASSIGN_OR_RETURN(
+      impasto_frame f,
+      impl_->Command(IMPASTO_MSG_GET_DOSE, p, impasto_encode_get_dose(&m, p, sizeof p)));
+  IMPASTO_ASSIGN_OR_RETURN(auto d, (DecodeReply<impasto_msg_dose>(
+                                       f, IMPASTO_MSG_DOSE, impasto_decode_dose, "GET_DOSE")));
   return LampDose{d.lamp_index, d.dose_ms, d.max_on_ms};
 }
 
-std::optional<RigEvent> RigClient::PollEvent() { return impl_->PopEvent(std::chrono::milliseconds(0)); }
+std::optional<RigEvent> RigClient::PollEvent() {
+  return impl_->PopEvent(std::chrono::milliseconds(0));
+}
 std::optional<RigEvent> RigClient::WaitEvent(std::chrono::milliseconds timeout) {
   return impl_->PopEvent(timeout);
 }

@@ -49,7 +49,9 @@ class FdTransport : public Transport {
     ssize_t got = ::read(fd_, buf, cap);
     if (got < 0 && (errno == EINTR || errno == EAGAIN)) return size_t{0};
     if (got < 0) return Errno("read failed", description_);
-    if (got == 0) return MakeError(ErrorCode::kIo, "connection closed by the controller", description_);
+    if (got == 0) {
+      return MakeError(ErrorCode::kIo, "connection closed by the controller", description_);
+    }
     return static_cast<size_t>(got);
   }
   Status Write(const uint8_t* data, size_t len) override {

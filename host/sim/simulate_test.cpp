@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include "sim/test_util.h"
 #include "spectral/library.h"
@@ -113,6 +115,22 @@ TEST(Simulate, SameSeedGivesIdenticalBytesAndOtherSeedsDiffer) {
   }
   EXPECT_TRUE(std::equal(a->stack.dark->samples().begin(), a->stack.dark->samples().end(),
                          b->stack.dark->samples().begin()));
+}
+
+TEST(Simulate, ThreadCountDoesNotChangeTheBytes) {
+  SceneConfig c = SmallScene(96);
+  auto parallel = Simulate(c);
+  std::optional<Result<Simulation>> serial;
+  {
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    serial.emplace(Simulate(c));
+  }
+  ASSERT_TRUE(parallel.ok() && serial->ok());
+  for (size_t j = 0; j < parallel->stack.frames.size(); ++j) {
+    const auto a = parallel->stack.frames[j].image.samples();
+    const auto b = (*serial)->stack.frames[j].image.samples();
+    EXPECT_TRUE(std::equal(a.begin(), a.end(), b.begin())) << "frame " << j;
+  }
 }
 
 TEST(Simulate, FlatPatchNoiseHasPoissonPlusReadVariance) {

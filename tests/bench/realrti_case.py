@@ -92,7 +92,9 @@ def run(env, case):
         case.skip("`impasto predict` is not built yet (render's CLI): only the PTM peer is shown")
     case.say("Score: PSNR on 8-bit sRGB codes over all pixels and channels, mean over held-out "
              "images; ΔE00 per pixel (sRGB → XYZ → CIELAB, D65) averaged per image, then over "
-             "images. s_per_MP: whole-process wall time per megapixel of the item.")
+             "images. s_per_MP per megapixel of the item, all held-out lights: for `impasto "
+             "predict` the whole process (read, fit, predict, write); for the PTM peer its "
+             "in-process read + fit + predict (no writing).")
     for item in ITEMS:
         src = shared / "realrti" / item
         lights = read_lp(src / "dirs.lp")

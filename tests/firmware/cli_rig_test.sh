@@ -28,8 +28,8 @@ grep -q "state=idle" <<<"$out" || fail "status: $out"
 dose="$(sed -n 's/^lamp 4 dose \([0-9]*\) ms.*/\1/p' <<<"$out")"
 [ "$dose" -ge 300 ] || fail "lamp 4 dose $dose ms < 300 ms held"
 
-# Bad input: lamp 9 is refused by the command line (exit 2 from CLI11), a missing file by
-# the sequence loader (exit 1 with the path in the message).
+# Bad input: lamp 9 and a missing sequence file are refused by the command line (CLI11's
+# range and existing-file checks) before anything reaches the controller.
 set +e
 "$impasto" rig --port "$port" lamp 9 on >/dev/null 2>&1; rc=$?
 [ "$rc" -ne 0 ] || fail "lamp 9 accepted"

@@ -107,7 +107,12 @@ TEST(Qemu, IdentifySequenceHeartbeatLossClearAndRunAgain) {
   rig::RigOptions o;
   o.port = "unix:" + sock;
   o.reconnect = false;
+  // The socket file appears at bind(), a moment before QEMU listens: retry refused connects.
   auto client = rig::RigClient::Connect(o);
+  for (int i = 0; i < 50 && !client.ok(); ++i) {
+    std::this_thread::sleep_for(milliseconds(100));
+    client = rig::RigClient::Connect(o);
+  }
   ASSERT_TRUE(client.ok()) << client.error().ToString();
   rig::RigClient& c = **client;
   EXPECT_EQ(c.identity().board, IMPASTO_BOARD_STM32F405);
@@ -191,6 +196,10 @@ TEST(Qemu, GarbageOnTheUsartGetsNoReplyAndLightsNothing) {
   StartQemu(qemu, dir, sock, {});
   if (HasFatalFailure()) return;
   int fd = ConnectUnix(sock);
+  for (int i = 0; i < 50 && fd < 0; ++i) {  // bound but not yet listening: retry
+    std::this_thread::sleep_for(milliseconds(100));
+    fd = ConnectUnix(sock);
+  }
   ASSERT_GE(fd, 0);
   impasto_deframer d;
   impasto_deframer_init(&d);
@@ -207,7 +216,8 @@ TEST(Qemu, GarbageOnTheUsartGetsNoReplyAndLightsNothing) {
   }
   ASSERT_TRUE(identified) << "no IDENTIFY_REPLY in 5 s";
   impasto_msg_heartbeat hb{0, 0};
-  ASSERT_TRUE(SendFrame(fd, 2, IMPASTO_MSG_HEARTBEAT, p, impasto_encode_heartbeat(&hb, p, sizeof p)));
+  ASSERT_TRUE(
+      SendFrame(fd, 2, IMPASTO_MSG_HEARTBEAT, p, impasto_encode_heartbeat(&hb, p, sizeof p)));
   ASSERT_TRUE(ReadReply(fd, &d, 2, &reply));
   // 1 kB of noise (4x the RX ring: the ISR must mask RXNEIE and the loop recover), then an
   // oversized frame, then commands with a bad lamp index and an absurd duration.  The

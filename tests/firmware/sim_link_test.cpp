@@ -177,7 +177,8 @@ TEST_F(SimLinkTest, GarbageAndBadFramesNeverLightALamp) {
   ASSERT_TRUE(SendFrame(fd, 1, IMPASTO_MSG_IDENTIFY, p, impasto_encode_identify(&id, p, sizeof p)));
   ASSERT_TRUE(ReadReply(fd, &d, 1, &reply));
   impasto_msg_heartbeat hb{0, 0};
-  ASSERT_TRUE(SendFrame(fd, 2, IMPASTO_MSG_HEARTBEAT, p, impasto_encode_heartbeat(&hb, p, sizeof p)));
+  ASSERT_TRUE(
+      SendFrame(fd, 2, IMPASTO_MSG_HEARTBEAT, p, impasto_encode_heartbeat(&hb, p, sizeof p)));
   ASSERT_TRUE(ReadReply(fd, &d, 2, &reply));
   uint32_t x = 7;
   std::vector<uint8_t> junk(20000);
@@ -191,7 +192,8 @@ TEST_F(SimLinkTest, GarbageAndBadFramesNeverLightALamp) {
   huge.push_back(0);
   ASSERT_EQ(write(fd, huge.data(), huge.size()), static_cast<ssize_t>(huge.size()));
   impasto_msg_set_lamp bad{9, 1, 0};
-  ASSERT_TRUE(SendFrame(fd, 3, IMPASTO_MSG_SET_LAMP, p, impasto_encode_set_lamp(&bad, p, sizeof p)));
+  ASSERT_TRUE(
+      SendFrame(fd, 3, IMPASTO_MSG_SET_LAMP, p, impasto_encode_set_lamp(&bad, p, sizeof p)));
   ASSERT_TRUE(ReadReply(fd, &d, 3, &reply));
   EXPECT_EQ(reply.msg_id, IMPASTO_MSG_NAK);
   EXPECT_EQ(reply.payload[0], IMPASTO_NAK_BAD_LAMP);

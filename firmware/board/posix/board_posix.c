@@ -9,7 +9,8 @@
 #include "firmware/core/board.h"
 #include "protocol/messages.h"
 
-posix_pins g_pins = {.xsync_delay_us = 2000, .xsync_len_us = 10000, .ma_per_lamp = 6250, .link_fd = -1};
+posix_pins g_pins = {
+    .xsync_delay_us = 2000, .xsync_len_us = 200000, .ma_per_lamp = 6250, .link_fd = -1};
 
 uint32_t board_now_ticks(void) {
   struct timespec ts;

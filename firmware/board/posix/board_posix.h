@@ -10,7 +10,8 @@ typedef struct {
   bool trigger;
   bool door_open;
   /* X-sync model: -1 never; otherwise the contact closes xsync_delay_us after the
-   * trigger's rising edge and stays closed xsync_len_us (the shutter's open time). */
+   * trigger's rising edge and stays closed xsync_len_us (the shutter's open time; 200 ms by
+   * default, long enough that a descheduled simulator still sees it). */
   int32_t xsync_delay_us;
   uint32_t xsync_len_us;
   uint32_t trigger_rise_ticks;

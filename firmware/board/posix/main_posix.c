@@ -30,15 +30,18 @@ static volatile sig_atomic_t g_stop = 0;
 static int g_pty_slave = -1;
 static void OnSignal(int sig) { (void)sig; g_stop = 1; }
 
+/* Binds and listens under a temporary name, then renames it into place: whoever sees the
+ * path can connect at once (no window between bind() and listen()). */
 static int ListenUnix(const char* path) {
   int fd = socket(AF_UNIX, SOCK_STREAM, 0);
   struct sockaddr_un addr;
   memset(&addr, 0, sizeof addr);
   addr.sun_family = AF_UNIX;
-  if (fd < 0 || strlen(path) >= sizeof addr.sun_path) return -1;
-  strcpy(addr.sun_path, path);
-  unlink(path);
+  if (fd < 0 || strlen(path) + 4 >= sizeof addr.sun_path) return -1;
+  snprintf(addr.sun_path, sizeof addr.sun_path, "%s.tmp", path);
+  unlink(addr.sun_path);
   if (bind(fd, (struct sockaddr*)&addr, sizeof addr) != 0 || listen(fd, 2) != 0) return -1;
+  if (rename(addr.sun_path, path) != 0) return -1;
   return fd;
 }
 
@@ -154,10 +157,16 @@ int main(int argc, char** argv) {
     struct pollfd fds[4];
     int n = 0;
     int i_link_listen = -1, i_link = -1, i_ctl_listen = -1, i_ctl = -1;
-    if (link_listen >= 0) { i_link_listen = n; fds[n++] = (struct pollfd){link_listen, POLLIN, 0}; }
-    if (g_pins.link_fd >= 0) { i_link = n; fds[n++] = (struct pollfd){g_pins.link_fd, POLLIN, 0}; }
-    if (control_listen >= 0) { i_ctl_listen = n; fds[n++] = (struct pollfd){control_listen, POLLIN, 0}; }
-    if (control_fd >= 0) { i_ctl = n; fds[n++] = (struct pollfd){control_fd, POLLIN, 0}; }
+#define WATCH(fd, index)                            \
+  if ((fd) >= 0) {                                  \
+    (index) = n;                                    \
+    fds[n++] = (struct pollfd){(fd), POLLIN, 0};    \
+  }
+    WATCH(link_listen, i_link_listen);
+    WATCH(g_pins.link_fd, i_link);
+    WATCH(control_listen, i_ctl_listen);
+    WATCH(control_fd, i_ctl);
+#undef WATCH
     /* 1 ms: the sim's scheduling granularity (the MCU loop spins much faster). */
     if (poll(fds, (nfds_t)n, 1) < 0) continue;
     uint32_t now = board_now_ticks();

@@ -25,9 +25,8 @@ if(IMPASTO_FW_OUTPUT)
   get_filename_component(out_dir ${IMPASTO_FW_OUTPUT} DIRECTORY)
   set_target_properties(impasto-fw-stm32f405 PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${out_dir})
 endif()
-# Flash = text + data (initialised data is stored in flash), RAM = data + bss.
+# arm-none-eabi-size after each link; the outer build (firmware/CMakeLists.txt) also prints
+# flash = text + data and RAM = data + bss on every build through print_usage.cmake.
 add_custom_command(TARGET impasto-fw-stm32f405 POST_BUILD
   COMMAND ${CMAKE_SIZE} $<TARGET_FILE:impasto-fw-stm32f405>
-  COMMAND ${CMAKE_COMMAND} -DSIZE=${CMAKE_SIZE} -DELF=$<TARGET_FILE:impasto-fw-stm32f405>
-          -P ${CMAKE_CURRENT_SOURCE_DIR}/print_usage.cmake
   VERBATIM)

@@ -1,0 +1,151 @@
+// Speed benchmark (issue item 9; not a test): flat-field + selection + normals + reflectance
+// on a synthetic 9-frame 16-bit stack with white board and dark frame, from 1 MP to 24 MP,
+// with Google Benchmark, plus the peak memory against the stack's own 16-bit size.
+//   impasto_estimator_bench [--benchmark_filter=...] [--dump DIR]   (--dump: a 256×256 stack
+//   and its C++ normals as raw files for bench/numpy_reference.py to check itself against)
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <string>
+
+#include <tbb/parallel_for.h>
+
+#include "estimator/estimator.h"
+#include "estimator/estimator_test_util.h"
+
+namespace {
+
+using impasto::estimator::EstimatorOptions;
+using impasto::imaging::ImageU16;
+using impasto::imaging::Stack;
+
+// A deterministic hash in [0, 1) (no RNG state shared between threads).
+inline double Hash01(uint64_t k) {
+  k ^= k >> 33;
+  k *= 0xff51afd7ed558ccdULL;
+  k ^= k >> 33;
+  k *= 0xc4ceb9fe1a85ec53ULL;
+  k ^= k >> 33;
+  return static_cast<double>(k >> 11) * (1.0 / 9007199254740992.0);
+}
+
+// Lambertian bumps (tilts up to ~35°) with four paint colours, shot-like noise, a board at
+// ρ_W = 0.99, black level 256 and a dark frame.  Same formulas as numpy_reference.py.
+Stack Synthesise(int w, int h) {
+  Stack s;
+  s.source = "synthetic bench stack";
+  s.black_level = 256.0;
+  s.white_level = 65535.0;
+  s.white_reflectance = 0.99;
+  const auto lights = impasto::estimator::testing_util::BoothLights(45.0);
+  s.frames.resize(lights.size());
+  s.white.resize(lights.size());
+  for (size_t j = 0; j < lights.size(); ++j) {
+    s.frames[j].lamp.direction = lights[j];
+    s.frames[j].image = ImageU16(w, h, 3);
+    s.white[j] = ImageU16(w, h, 3);
+  }
+  s.dark = ImageU16(w, h, 3, 256);
+  const double albedo[4][3] = {{0.6, 0.5, 0.4}, {0.2, 0.3, 0.6}, {0.8, 0.75, 0.7}, {0.1, 0.4, 0.15}};
+  tbb::parallel_for(0, h, [&](int y) {
+    for (int x = 0; x < w; ++x) {
+      const double u = 0.6 * std::sin(x * 0.05) * std::cos(y * 0.043);
+      const double v = 0.6 * std::cos(x * 0.037) * std::sin(y * 0.051);
+      const Eigen::Vector3d n = Eigen::Vector3d(u, v, 1.0).normalized();
+      const int region = ((x / 97) + (y / 89)) % 4;
+      for (size_t j = 0; j < lights.size(); ++j) {
+        const double c = std::max(0.0, n.dot(lights[j]));
+        for (int k = 0; k < 3; ++k) {
+          const uint64_t key = ((static_cast<uint64_t>(y) * w + x) * 16 + j) * 4 + k;
+          const double noise = (Hash01(key) - 0.5) * 40.0;
+          const double val = 256.0 + 40000.0 * albedo[region][k] * c + noise;
+          s.frames[j].image.at(x, y, k) = static_cast<uint16_t>(std::clamp(std::round(val), 0.0, 65535.0));
+          const double wv = 256.0 + 40000.0 * 0.99 * lights[j].z() + (Hash01(key ^ 0x5555) - 0.5) * 40.0;
+          s.white[j].at(x, y, k) = static_cast<uint16_t>(std::round(wv));
+        }
+      }
+    }
+  });
+  return s;
+}
+
+double StackBytes(const Stack& s) {
+  double b = 0.0;
+  for (const auto& f : s.frames) b += f.image.sample_count() * 2.0;
+  for (const auto& w : s.white) b += w.sample_count() * 2.0;
+  if (s.dark) b += s.dark->sample_count() * 2.0;
+  return b;
+}
+
+double PeakRssBytes() {
+  std::ifstream f("/proc/self/status");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) * 1024.0;
+  }
+  return 0.0;
+}
+
+void BM_PhotometricPass(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Stack stack = Synthesise(w, h);
+  EstimatorOptions opt;
+  opt.fit_specular = false;
+  opt.threads = static_cast<int>(state.range(2));
+  double pass_ms = 0.0;
+  for (auto _ : state) {
+    auto r = impasto::estimator::Estimate(stack, opt);
+    if (!r.ok()) {
+      state.SkipWithError(r.error().ToString().c_str());
+      return;
+    }
+    const auto j = nlohmann::json::parse(r->report_json);
+    pass_ms = j["timings_ms"]["photometric_pass_ms"].get<double>();
+    state.SetIterationTime(pass_ms / 1000.0);
+    benchmark::DoNotOptimize(r->archive.normal_x.data());
+  }
+  const double mp = static_cast<double>(w) * h / 1e6;
+  state.counters["MP"] = mp;
+  state.counters["MP_per_s"] = benchmark::Counter(mp * state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["stack_GB"] = StackBytes(stack) / 1e9;
+  state.counters["peak_over_stack"] = PeakRssBytes() / StackBytes(stack);
+}
+// {width, height, threads}; UseManualTime: the pass as timed inside Estimate (flat-field,
+// selection, normals, reflectance), without output allocation and the H model set-up.
+BENCHMARK(BM_PhotometricPass)->Args({1000, 1000, 1})->Args({1000, 1000, 2})->UseManualTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotometricPass)->Args({6000, 4000, 2})->UseManualTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+
+int Dump(const char* dir) {
+  const int w = 256, h = 256;
+  const Stack s = Synthesise(w, h);
+  EstimatorOptions opt;
+  opt.fit_specular = false;
+  auto r = impasto::estimator::Estimate(s, opt);
+  if (!r.ok()) {
+    std::fprintf(stderr, "%s\n", r.error().ToString().c_str());
+    return 1;
+  }
+  std::ofstream f(std::string(dir) + "/cpp_normals.f32", std::ios::binary);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const float v[2] = {r->archive.normal_x.at(x, y), r->archive.normal_y.at(x, y)};
+      f.write(reinterpret_cast<const char*>(v), sizeof v);
+    }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (!std::strcmp(argv[i], "--dump")) return Dump(argv[i + 1]);
+  }
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

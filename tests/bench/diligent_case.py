@@ -1,0 +1,136 @@
+#!/usr/bin/env python3
+"""Case "diligent": DiLiGenT ball and cat (../shared/data/diligent) with all 96 lights and
+with the 9-light booth subset (data/README.md), `impasto reconstruct --method
+none|paper|robust` (+ each improvement the CLI offers) and the numpy peer: mean and median
+angular error, beside the published figures of data/README.md as rows marked "published"
+(never our measurement).  Standard library only; the peer runs under BENCH_PY.
+"""
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import benchlib as bl  # noqa: E402
+import estimator_metrics as em  # noqa: E402
+
+OBJECTS = {"ball": "ballPNG", "cat": "catPNG"}
+BOOTH_9 = "52,92,80,56,32,44,25,49,73"  # data/README.md: one near the axis, ring at ~35°
+LIGHT_SETS = [("9 lights", BOOTH_9), ("96 lights", None)]
+
+# data/README.md, "Published mean angular errors" (96 lights, Shi et al. CVPR 2016 and
+# later papers) and the 9-light figures measured by others on this subset with the
+# ISTI-CNR relight tool; (object, lights, method, mean_deg, median_deg or None).
+PUBLISHED = [
+    ("ball", "96 lights", "published: least squares", 4.10, None),
+    ("cat", "96 lights", "published: least squares", 8.41, None),
+    ("ball", "96 lights", "published: ST14 (best classical)", 1.74, None),
+    ("cat", "96 lights", "published: ST14 (best classical)", 6.12, None),
+    ("ball", "96 lights", "published: PS-FCN", 2.82, None),
+    ("cat", "96 lights", "published: PS-FCN", 6.16, None),
+    ("ball", "96 lights", "published: CNN-PS", 2.2, None),
+    ("cat", "96 lights", "published: CNN-PS", 4.6, None),
+    ("ball", "96 lights", "published: relight robust", 2.16, 2.15),
+    ("cat", "96 lights", "published: relight robust", 6.79, 5.76),
+    ("ball", "9 lights", "published: least squares", 4.19, None),
+    ("cat", "9 lights", "published: least squares", 8.85, None),
+    ("ball", "9 lights", "published: paper rule", 2.97, None),
+    ("cat", "9 lights", "published: paper rule", 9.27, None),
+    ("ball", "9 lights", "published: relight robust", 2.41, 2.38),
+    ("cat", "9 lights", "published: relight robust", 7.44, 5.77),
+]
+
+
+def main():
+    env = bl.Env()
+    case = bl.Case(env, "diligent", "DiLiGenT ball and cat: real objects with measured normals")
+    try:
+        run(env, case)
+    finally:
+        case.flush()
+
+
+def run(env, case):
+    shared = env.shared_data()
+    if shared is None or not (shared / "diligent").is_dir():
+        case.skip("../shared/data/diligent is absent (data/README.md): DiLiGenT case not run")
+        return
+    for obj, lights, method, mean, med in PUBLISHED:
+        case.add(obj, method, lights, "real", "normal_mean_deg", mean, "deg")
+        if med is not None:
+            case.add(obj, method, lights, "real", "normal_median_deg", med, "deg")
+    rec_help = bl.help_text([env.impasto, "reconstruct"])
+    eval_help = bl.help_text([env.impasto, "evaluate"])
+    if not rec_help or not eval_help:
+        case.skip("`impasto reconstruct`/`evaluate` are not built yet: only published rows")
+        return
+    variants = em.variants(rec_help)
+    peer = em.NumpyPeer(env)
+    if not peer.available:
+        case.skip(peer.why)
+    raw = env.raw / "diligent"
+    for obj, folder in OBJECTS.items():
+        src = shared / "diligent" / folder
+        truth = src / "Normal_gt.mat"
+        mp = mask_megapixels(src)
+        for lights, subset in LIGHT_SETS:
+            for name, args in variants:
+                case.progress(f"{obj} {lights} {name}")
+                out = raw / f"{obj}_{lights.split()[0]}_{em.slug(name)}"
+                out.mkdir(parents=True, exist_ok=True)
+                archive, report = out / "normals.exr", out / "report.json"
+                cmd = [env.impasto, "reconstruct", src, "-o", archive, "--report", report]
+                cmd += args + (["--lights", subset] if subset else [])
+                if "--overwrite" in rec_help:
+                    cmd.append("--overwrite")
+                r = bl.run_timed(cmd, out / "reconstruct.log")
+                if not r.ok():
+                    case.skip(f"reconstruct {obj} {lights} {name}: {r.why()}")
+                    continue
+                em.add_time_rows(case, obj, name, lights, "real", mp, r, report)
+                errs = em.evaluate(env, eval_help, archive, truth, out)
+                if errs is None:
+                    case.skip(f"evaluate {obj} {lights} {name}: see {out}/evaluate.log")
+                    continue
+                for metric, (value, unit) in errs.items():
+                    case.add(obj, name, lights, "real", metric, value, unit)
+            if peer.available:
+                case.progress(f"{obj} {lights} numpy peer")
+                args = [src, "--truth", truth] + (["--lights", subset] if subset else [])
+                peer.run(case, obj, args, raw / f"{obj}_{lights.split()[0]}_numpy", lights,
+                         "real", mp)
+            case.flush()
+    sentences(case)
+
+
+def mask_megapixels(src):
+    """Megapixels of the cropped frames (the whole image is processed), from the PNG header."""
+    png = (src / "001.png").read_bytes()[:32]
+    # IHDR is the first chunk: width and height big-endian at bytes 16..24 (PNG spec §11.2.2).
+    w, h = int.from_bytes(png[16:20], "big"), int.from_bytes(png[20:24], "big")
+    return w * h / 1e6
+
+
+def sentences(case):
+    for obj in OBJECTS:
+        for lights, _ in LIGHT_SETS:
+            g = lambda m, k: case.value(obj, m, k, lights, "real")  # noqa: E731
+            rob = (g("robust (default)", "normal_mean_deg"),
+                   g("robust (default)", "normal_median_deg"))
+            pap = (g("paper (w1=1.2,w2=0.1)", "normal_mean_deg"),
+                   g("paper (w1=1.2,w2=0.1)", "normal_median_deg"))
+            ls = (g("none (least squares)", "normal_mean_deg"),
+                  g("none (least squares)", "normal_median_deg"))
+            rel = (g("published: relight robust", "normal_mean_deg"),
+                   g("published: relight robust", "normal_median_deg"))
+            if rob[0] is None:
+                continue
+            case.say(f"- {obj} {lights}: mean/median robust {bl.fmt(rob[0])}°/{bl.fmt(rob[1])}°, "
+                     f"paper {bl.fmt(pap[0])}°/{bl.fmt(pap[1])}°, least squares "
+                     f"{bl.fmt(ls[0])}°/{bl.fmt(ls[1])}°; published relight "
+                     f"{bl.fmt(rel[0])}°/{bl.fmt(rel[1])}°.")
+            if rel[0] is not None and rob[0] > rel[0]:
+                case.say(f"  the project LOSES to relight's robust solver on {obj} {lights} "
+                         f"(mean {bl.fmt(rob[0])}° vs {bl.fmt(rel[0])}°).")
+
+
+if __name__ == "__main__":
+    bl.main_guard(main)

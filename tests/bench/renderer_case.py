@@ -1,0 +1,143 @@
+#!/usr/bin/env python3
+"""Case "renderer": the fast path (linear operators) against the brute-force 61-sample
+spectral path (METHOD.md §6): output megapixels per second from render's Google Benchmark
+(host/render/render_bench.cpp, built as render_bench), wall time of `impasto render` at 4K,
+and the fast path's relative error against the spectral path on the same archive (oiiotool
+--diff: RMS difference / RMS of the spectral image, in linear XYZ).
+"""
+import json
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import benchlib as bl  # noqa: E402
+
+TARGET_MP_PER_S = 100.0  # the issue's target for the fast path
+
+
+def google_bench(env, case):
+    exe = None
+    for cand in (env.build / "bin" / "render_bench", env.build / "bench" / "render_bench"):
+        if cand.exists():
+            exe = cand
+    if exe is None:
+        case.skip("render_bench (host/render/render_bench.cpp) is not built")
+        return
+    case.progress("render_bench (Google Benchmark)")
+    js = env.raw / "render_bench.json"
+    args = [exe, "--benchmark_format=json", f"--benchmark_out={js}",
+            "--benchmark_out_format=json"]
+    if env.quick:
+        args.append("--benchmark_min_time=0.2")
+    r = bl.run_timed(args, env.raw / "render_bench.log", timeout_s=900)
+    doc = bl.load_json(js) if r.ok() else None
+    if doc is None:
+        case.skip(f"render_bench: {r.why()}")
+        return
+    for b in doc.get("benchmarks", []):
+        name = b.get("name", "")
+        path = "fast path" if "Fast" in name else "spectral path" if "Spectral" in name else name
+        view = "perspective" if "Perspective" in name else "ortho"
+        size = "3840x2160" if "4k" in name else "1920x1080" if "Hd" in name else "?"
+        mps = b.get("MPix/s")
+        if mps is None:
+            continue
+        case.add("render_bench", f"{path} ({view})", size, "-", "MP_per_s", mps, "MP/s")
+        case.add("render_bench", f"{path} ({view})", size, "-", "s_per_MP", 1.0 / mps, "s/MP")
+
+
+def find_archive(env):
+    """An archive the estimator case reconstructed (the default method, largest quick size)."""
+    est = env.raw / "estimator"
+    if not est.is_dir():
+        return None
+    cands = sorted(est.glob("*robust_default*/painting.exr"), key=lambda p: p.stat().st_size)
+    return cands[-1] if cands else None
+
+
+def diff_rel(a, b):
+    """RMS(a − b) / RMS(b) over all pixels and channels, from oiiotool's statistics."""
+    r = subprocess.run(["oiiotool", str(a), str(b), "--diff"], capture_output=True, text=True)
+    m = re.search(r"RMS error\s*=\s*([0-9.eE+-]+)", r.stdout + r.stderr)
+    s = subprocess.run(["oiiotool", str(b), "--mulc", "1", "--printstats"], capture_output=True,
+                       text=True)
+    rms = None
+    # --printstats reports per channel "Stats Avg" and "Stats StdDev"; RMS² = avg² + sd².
+    avg = re.search(r"Stats Avg:\s*([^\n(]+)", s.stdout)
+    sd = re.search(r"Stats StdDev:\s*([^\n(]+)", s.stdout)
+    if avg and sd:
+        av = [float(x) for x in avg.group(1).split()]
+        sv = [float(x) for x in sd.group(1).split()]
+        rms = (sum(x * x + y * y for x, y in zip(av, sv)) / len(av)) ** 0.5
+    if not m or not rms:
+        return None
+    return float(m.group(1)) / rms
+
+
+def cli_render(env, case):
+    help_ = bl.help_text([env.impasto, "render"])
+    if not help_:
+        case.skip("`impasto render` is not built")
+        return
+    archive = find_archive(env)
+    if archive is None:
+        case.skip("no archive from the estimator case to render (impasto reconstruct missing?)")
+        return
+    raw = env.raw / "renderer"
+    raw.mkdir(parents=True, exist_ok=True)
+    size = "1920x1080" if env.quick else "3840x2160"
+    w, h = (int(x) for x in size.split("x"))
+    mp = w * h / 1e6
+    outs = {}
+    for path in ("fast", "spectral"):
+        case.progress(f"impasto render --path {path} --size {size}")
+        out = raw / f"{path}.exr"
+        r = bl.run_timed([env.impasto, "render", archive, "-o", out, "--path", path, "--size",
+                          size, "--space", "xyz", "--illuminant", "D65", "--light",
+                          "az=135,el=45"], raw / f"render_{path}.log")
+        if not r.ok():
+            case.skip(f"impasto render --path {path}: {r.why()}")
+            continue
+        outs[path] = out
+        method = f"{path} path (impasto render)"
+        case.add("cli_render", method, size, "-", "s_per_MP", r.wall_s / mp, "s/MP")
+        case.add("cli_render", method, size, "-", "MP_per_s", mp / r.wall_s, "MP/s")
+        if r.max_rss_mib:
+            case.add("cli_render", method, size, "-", "peak_rss_MiB", r.max_rss_mib, "MiB")
+    if len(outs) == 2 and shutil.which("oiiotool"):
+        rel = diff_rel(outs["fast"], outs["spectral"])
+        if rel is None:
+            case.skip("oiiotool --diff gave no RMS figure")
+        else:
+            case.add("cli_render", "fast path (impasto render)", size, "-", "rel_error", rel,
+                     "1")
+            case.add("cli_render", "spectral path (impasto render)", size, "-", "rel_error",
+                     0.0, "1")
+            case.say(f"- fast vs spectral path on {archive.parent.name} at {size}: relative RMS "
+                     f"difference {rel:.2e} (spectral path is the reference, rel_error 0).")
+
+
+def main():
+    env = bl.Env()
+    case = bl.Case(env, "renderer", "Renderer: fast path against brute force")
+    try:
+        google_bench(env, case)
+        cli_render(env, case)
+        fast = [float(r[6]) for r in case.rows if r[5] == "MP_per_s" and
+                r[2].startswith("fast path (ortho)")]
+        spec = [float(r[6]) for r in case.rows if r[5] == "MP_per_s" and
+                r[2].startswith("spectral path (ortho)")]
+        if fast:
+            met = "met" if fast[0] >= TARGET_MP_PER_S else "NOT met"
+            case.say(f"- fast path {fast[0]:.0f} MP/s at 4K (target ≥ {TARGET_MP_PER_S:.0f}: "
+                     f"{met})" + (f", {fast[0] / spec[0]:.0f}× the spectral path's "
+                                  f"{spec[0]:.1f} MP/s." if spec else "."))
+    finally:
+        case.flush()
+
+
+if __name__ == "__main__":
+    bl.main_guard(main)

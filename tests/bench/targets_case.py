@@ -1,0 +1,109 @@
+#!/usr/bin/env python3
+"""The issue's targets, judged from this run's rows (runs last: case_targets.sh sorts after
+the other cases).  Writes notes/0_targets.md (sorted first into the report): target,
+measured, met yes/no — "not measured" when the case that measures it was skipped.
+"""
+import csv
+import pathlib
+import sys
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+import benchlib as bl  # noqa: E402
+
+ROBUST, PAPER, LS = "robust (default)", "paper (w1=1.2,w2=0.1)", "none (least squares)"
+
+
+def load(env):
+    rows = []
+    for p in sorted((env.out / "cases").glob("*.csv")):
+        with open(p, newline="") as f:
+            for r in csv.DictReader(f):
+                try:
+                    r["value"] = float(r["value"])
+                except ValueError:
+                    continue
+                rows.append(r)
+    return rows
+
+
+def pick(rows, **kw):
+    return [r for r in rows if all(r[k] == v for k, v in kw.items())]
+
+
+def main():
+    env = bl.Env()
+    rows = load(env)
+    table = []
+
+    # 1. Per-pixel estimator kernels >= 50 MP/s (Google Benchmark, estimator_bench).
+    k = pick(rows, case="estimator", dataset="estimator_bench", metric="MP_per_s")
+    if k:
+        worst = min(k, key=lambda r: r["value"])
+        table.append(("per-pixel estimator ≥ 50 MP/s",
+                      f"slowest kernel {worst['method']}: {worst['value']:.0f} MP/s "
+                      f"({len(k)} kernels)", worst["value"] >= 50.0))
+    else:
+        table.append(("per-pixel estimator ≥ 50 MP/s", "not measured (estimator_bench "
+                      "missing)", None))
+
+    # 2. Renderer fast path >= 100 MP/s at 4K.
+    f = [r for r in pick(rows, case="renderer", metric="MP_per_s")
+         if r["method"].startswith("fast path (ortho)")]
+    if f:
+        table.append(("renderer fast path ≥ 100 MP/s", f"{f[0]['value']:.0f} MP/s "
+                      f"({f[0]['size']}, render_bench)", f[0]["value"] >= 100.0))
+    else:
+        table.append(("renderer fast path ≥ 100 MP/s", "not measured", None))
+
+    # 3. >= 20x the numpy peer's speed at equal or lower error (every simulated stack).
+    sp = pick(rows, case="estimator", metric="speedup_vs_numpy")
+    if sp:
+        parts, ok = [], True
+        for r in sp:
+            e_ours = pick(rows, case="estimator", method=ROBUST, size=r["size"], noise=r["noise"],
+                          metric="normal_mean_deg")
+            e_np = pick(rows, case="estimator", method="numpy peer", size=r["size"],
+                        noise=r["noise"], metric="normal_mean_deg")
+            eq = bool(e_ours and e_np and e_ours[0]["value"] <= e_np[0]["value"] + 1e-9)
+            ok = ok and r["value"] >= 20.0 and eq
+            parts.append(f"{r['size']}/{r['noise']}: {r['value']:.1f}×" +
+                         ("" if eq else " (error higher)"))
+        table.append(("≥ 20× numpy at equal or lower error", "; ".join(parts), ok))
+    else:
+        table.append(("≥ 20× numpy at equal or lower error", "not measured (numpy peer or "
+                      "reconstruct missing)", None))
+
+    # 4. DiLiGenT 9 lights: robust mean and median below least squares and the paper's rule.
+    for obj in ("ball", "cat"):
+        g = {}
+        for m in (ROBUST, PAPER, LS):
+            for metric in ("normal_mean_deg", "normal_median_deg"):
+                v = pick(rows, case="diligent", dataset=obj, method=m, size="9 lights",
+                         metric=metric)
+                g[(m, metric)] = v[0]["value"] if v else None
+        name = f"DiLiGenT {obj} 9-light: mean & median < LS and paper"
+        if any(v is None for v in g.values()):
+            table.append((name, "not measured", None))
+            continue
+        ok = all(g[(ROBUST, mt)] < g[(o, mt)] for o in (PAPER, LS)
+                 for mt in ("normal_mean_deg", "normal_median_deg"))
+        table.append((name, "mean {:.2f}/{:.2f}/{:.2f}°, median {:.2f}/{:.2f}/{:.2f}° "
+                      "(robust/paper/LS)".format(
+                          g[(ROBUST, "normal_mean_deg")], g[(PAPER, "normal_mean_deg")],
+                          g[(LS, "normal_mean_deg")], g[(ROBUST, "normal_median_deg")],
+                          g[(PAPER, "normal_median_deg")], g[(LS, "normal_median_deg")]), ok))
+
+    lines = ["\n## Targets of the issue (from this run's measurements)\n",
+             "| target | measured | met |", "|---|---|---|"]
+    for t, m, ok in table:
+        lines.append(f"| {t} | {m} | {'n/a' if ok is None else 'yes' if ok else 'NO'} |")
+    md = env.out / "notes" / "0_targets.md"
+    tmp = md.with_suffix(".md.tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    tmp.replace(md)
+    print("bench: [targets] " + "; ".join(
+        f"{t}: {'n/a' if ok is None else 'yes' if ok else 'NO'}" for t, _, ok in table))
+
+
+if __name__ == "__main__":
+    bl.main_guard(main)
