@@ -4,6 +4,7 @@
 // calls the sim library.
 #include <CLI/CLI.hpp>
 #include <chrono>
+#include <ctime>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -94,9 +95,11 @@ void Run(const SimulateFlags& f, bool seed_given, CommandContext& ctx) {
   auto config = BuildConfig(f, seed_given);
   if (!config.ok()) return ReportError(ctx, "simulate", config.error());
   const auto t0 = std::chrono::steady_clock::now();
+  const std::clock_t cpu0 = std::clock();
   auto sim = sim::Simulate(*config);
   if (!sim.ok()) return ReportError(ctx, "simulate", sim.error());
   const auto t1 = std::chrono::steady_clock::now();
+  const double render_cpu_s = static_cast<double>(std::clock() - cpu0) / CLOCKS_PER_SEC;
   sim::OutputOptions oo;
   oo.overwrite = f.overwrite;
   if (Status s = sim::WriteSimulation(*sim, f.out, oo); !s.ok()) {
@@ -104,10 +107,11 @@ void Run(const SimulateFlags& f, bool seed_given, CommandContext& ctx) {
   }
   const auto t2 = std::chrono::steady_clock::now();
   const auto secs = [](auto a, auto b) { return std::chrono::duration<double>(b - a).count(); };
-  std::printf("simulated %s scene %dx%d, %zu frames, seed %llu: %.2f s render, %.2f s write -> %s\n",
+  std::printf("simulated %s scene %dx%d, %zu frames, seed %llu: render %.2f s (%.2f s CPU), "
+              "write %.2f s -> %s\n",
               sim::SceneKindName(config->kind), config->width, config->height,
               sim->stack.frames.size(), static_cast<unsigned long long>(config->seed),
-              secs(t0, t1), secs(t1, t2), f.out.c_str());
+              secs(t0, t1), render_cpu_s, secs(t1, t2), f.out.c_str());
   ctx.exit_code = 0;
 }
 

@@ -18,8 +18,10 @@ constexpr int kConstraints = 2 * kN;  // lo and hi at each wavelength
 // feasible, so stopping early returns a physical, slightly sub-optimal σ.
 constexpr int kMaxIterations = 500;
 // A step shorter than this (relative to |σ|) is a zero step: the iterate minimises the
-// quadratic on the current working set.
-constexpr double kZeroStep = 1e-13;
+// quadratic on the current working set.  Not smaller: two nearly parallel active
+// constraints (adjacent wavelengths) make the KKT system ill-conditioned, and its round-off
+// then leaves steps of ~1e-12 that would otherwise be taken forever.
+constexpr double kZeroStep = 1e-10;
 // How far (in reflectance) an iterate may overstep a bound; far below any physical meaning.
 constexpr double kFeasibilityTolerance = 1e-10;
 

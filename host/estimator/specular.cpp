@@ -135,6 +135,16 @@ Result<SpecularFitResult> FitSpecularLobe(const SpecularFitInput& input,
     return MakeError(ErrorCode::kInvalidArgument, "view direction must be finite, non-zero",
                      "SpecularFitInput.view_direction");
   }
+  if (options.phi_bins < kMinBins || options.phi_bins > 4096 || options.min_samples < 0 ||
+      !(options.max_tilt_deg > 0.0 && options.max_tilt_deg <= 90.0) ||
+      !std::isfinite(options.smoothing_sigma_px) || !(options.min_rho_s >= 0.0) ||
+      !std::isfinite(options.initial_gamma_rad) || !std::isfinite(options.initial_beta)) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     fmt::format("need phi_bins in [{}, 4096], min_samples ≥ 0, max_tilt_deg in "
+                                 "(0, 90], finite smoothing_sigma_px, min_rho_s ≥ 0",
+                                 kMinBins),
+                     "SpecularFitOptions");
+  }
   std::vector<Eigen::Vector3d> lights;
   for (size_t j = 0; j < input.light_directions.size(); ++j) {
     const Eigen::Vector3d& l = input.light_directions[j];

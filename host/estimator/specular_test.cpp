@@ -255,6 +255,9 @@ TEST(SpecularTest, MalformedInputsAreErrorsNotCrashes) {
   in.light_directions = {{0, 0, 1}};
   in.refractive_index = 0.9;
   EXPECT_FALSE(FitSpecularLobe(in, {}).ok());
+  SpecularFitOptions bad_options;
+  bad_options.phi_bins = 0;
+  EXPECT_FALSE(FitSpecularLobe(in, bad_options).ok());
   // No candidates at all is thin data, not an error.
   in.refractive_index = kIndex;
   auto none = FitSpecularLobe(in, {});

@@ -154,7 +154,17 @@ def run_timed(cmd, log_path, timeout_s=3600, env=None):
 
 
 def help_text(cmd):
-    """`cmd --help` output, "" when the tool is missing or fails."""
+    """`cmd --help` output, "" when the tool is missing or fails.  For `impasto SUB`, ""
+    also when SUB is not one of the binary's subcommands (CLI11 would print the main help)."""
+    if len(cmd) == 2 and pathlib.Path(str(cmd[0])).name == "impasto":
+        try:
+            p = subprocess.run([str(cmd[0]), "--help"], capture_output=True, text=True,
+                               timeout=60)
+        except (OSError, subprocess.TimeoutExpired):
+            return ""
+        listed = re.search(r"^\s+" + re.escape(str(cmd[1])) + r"\s", p.stdout, re.M)
+        if p.returncode != 0 or not listed:
+            return ""
     try:
         p = subprocess.run([str(c) for c in cmd] + ["--help"], capture_output=True, text=True,
                            timeout=60)

@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Case "diligent": DiLiGenT ball and cat (../shared/data/diligent) with all 96 lights and
 with the 9-light booth subset (data/README.md), `impasto reconstruct --method
-none|paper|robust` (+ each improvement the CLI offers) and the numpy peer: mean and median
+none|paper|robust` (+ each improvement the CLI offers): mean and median
 angular error, beside the published figures of data/README.md as rows marked "published"
 (never our measurement).  Standard library only; the peer runs under BENCH_PY.
 """
@@ -63,9 +63,8 @@ def run(env, case):
         case.skip("`impasto reconstruct`/`evaluate` are not built yet: only published rows")
         return
     variants = em.variants(rec_help)
-    peer = em.NumpyPeer(env)
-    if not peer.available:
-        case.skip(peer.why)
+    case.skip("numpy peer on DiLiGenT: host/estimator/bench/numpy_reference.py synthesises its "
+              "own stack and reads no files, so it is compared in the estimator case only")
     raw = env.raw / "diligent"
     for obj, folder in OBJECTS.items():
         src = shared / "diligent" / folder
@@ -92,13 +91,43 @@ def run(env, case):
                     continue
                 for metric, (value, unit) in errs.items():
                     case.add(obj, name, lights, "real", metric, value, unit)
-            if peer.available:
-                case.progress(f"{obj} {lights} numpy peer")
-                args = [src, "--truth", truth] + (["--lights", subset] if subset else [])
-                peer.run(case, obj, args, raw / f"{obj}_{lights.split()[0]}_numpy", lights,
-                         "real", mp)
             case.flush()
+    improvements(env, case, shared / "diligent")
     sentences(case)
+
+
+def improvements(env, case, root):
+    """Each improvement on its own, 9 lights: the estimator's accuracy bench runs variants
+    the CLI does not expose (paper + min-kept/condition re-admission, residual rejection
+    only) in-process, without the specular fit."""
+    exe = env.build / "bench" / "impasto_accuracy_bench"
+    if not exe.exists():
+        case.skip("impasto_accuracy_bench (host/estimator/accuracy_bench.cpp) is not built: "
+                  "the per-improvement variants are not shown")
+        return
+    case.progress("per-improvement variants (impasto_accuracy_bench, 9 lights)")
+    r = bl.run_timed([exe, "--diligent", root], env.raw / "accuracy_bench.log")
+    i = r.stdout.find("{")
+    doc = None
+    if r.ok() and i >= 0:
+        import json
+        try:
+            doc = json.loads(r.stdout[i:])
+        except ValueError:
+            doc = None
+    if not isinstance(doc, dict) or not isinstance(doc.get("diligent_9_lights"), dict):
+        case.skip(f"impasto_accuracy_bench: {r.why() if not r.ok() else 'no JSON'}")
+        return
+    for obj, folder in OBJECTS.items():
+        for variant, m in (doc["diligent_9_lights"].get(folder) or {}).items():
+            if not isinstance(m, dict) or "mean_deg" not in m:
+                continue
+            method = f"variant: {variant}"
+            for k, metric in (("mean_deg", "normal_mean_deg"), ("median_deg", "normal_median_deg"),
+                              ("p95_deg", "normal_p95_deg"), ("flagged_fraction",
+                                                              "flagged_fraction")):
+                case.add(obj, method, "9 lights", "real", metric, m.get(k),
+                         "1" if k == "flagged_fraction" else "deg")
 
 
 def mask_megapixels(src):

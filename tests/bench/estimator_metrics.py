@@ -13,22 +13,17 @@ CANDIDATES = [
     ("none (least squares)", ["--method", "none"], ["--method"]),
     ("paper (w1=1.2,w2=0.1)", ["--method", "paper"], ["--method"]),
     ("robust (default)", ["--method", "robust"], ["--method"]),
-    ("robust -residual", ["--method", "robust", "--no-residual-rejection"],
-     ["--no-residual-rejection"]),
-    ("robust -min-kept", ["--method", "robust", "--no-min-kept"], ["--no-min-kept"]),
-    ("robust +w1", ["--method", "robust", "--robust-w1"], ["--robust-w1"]),
-    ("robust +specular refine", ["--method", "robust", "--refine-normals"], ["--refine-normals"]),
-    ("robust luminance", ["--method", "robust", "--luminance"], ["--luminance"]),
+    ("robust +luminance", ["--method", "robust", "--luminance"], ["--luminance"]),
+    ("robust +refine-specular", ["--method", "robust", "--refine-specular"],
+     ["--refine-specular"]),
 ]
 
 
-def variants(rec_help, lite=False):
+def variants(rec_help):
     out = []
     for name, args, needs in CANDIDATES:
         if all(flag in rec_help for flag in needs):
             out.append((name, list(args)))
-    if lite:  # DiLiGenT: the three methods the issue names, plus what exists
-        return out
     return out
 
 
@@ -46,8 +41,12 @@ def add_time_rows(case, dataset, method, size, noise, mp, run, report_path):
     timings = rep.get("timings_ms") or rep.get("report", {}).get("timings_ms") or {}
     for stage, ms in timings.items():
         if isinstance(ms, (int, float)):
+            stage = re.sub(r"_ms$", "", stage)
             case.add(dataset, method, size, noise, f"stage_{stage}_s_per_MP", ms / 1e3 / mp,
                      "s/MP")
+            if stage == "photometric_pass" and ms > 0:
+                # The per-pixel pass alone (flat-field, selection, normals, reflectance).
+                case.add(dataset, method, size, noise, "pass_MP_per_s", mp / (ms / 1e3), "MP/s")
 
 
 # evaluate JSON key (flattened, lower case) -> (report metric, unit).  Matched by regex so
@@ -62,8 +61,8 @@ EVAL_MAP = [
     (r"de00.*\bd65\b|\bd65\b.*de00", "de00_D65", "dE00"),
     (r"de00.*\bfl11\b|\bfl11\b.*de00", "de00_FL11", "dE00"),
     (r"de00.*\b(a|capture)\b|\ba\b.*de00", "de00_A", "dE00"),
-    (r"gamma.*\b(err|error|abs)\b", "gamma_err_rad", "rad"),
-    (r"beta.*\b(err|error|rel)\b", "beta_rel_err", "1"),
+    (r"gamma relative error", "gamma_rel_err", "1"),
+    (r"beta relative error", "beta_rel_err", "1"),
 ]
 
 
@@ -74,7 +73,8 @@ def map_eval(flat):
         k = re.sub(r"[._]", " ", key.lower())
         for pattern, metric, unit in EVAL_MAP:
             if metric not in out and re.search(pattern, k):
-                out[metric] = (v, unit)
+                # Signed relative errors of γ and β are reported as magnitudes.
+                out[metric] = (abs(v) if metric.endswith("rel_err") else v, unit)
                 break
     return out
 
@@ -104,55 +104,6 @@ def evaluate(env, eval_help, archive, truth_of, out_dir, extra=None):
     return map_eval(bl.flatten(doc))
 
 
-class NumpyPeer:
-    """The plain-numpy photometric stereo + reflectance a researcher would write, owned by
-    "normals" (host/estimator/bench/numpy_reference.py); run under BENCH_PY."""
-
-    def __init__(self, env):
-        self.env = env
-        self.script = env.root / "host" / "estimator" / "bench" / "numpy_reference.py"
-        self.available, self.why = True, ""
-        if not self.script.exists():
-            self.available, self.why = False, ("numpy peer: host/estimator/bench/"
-                                               "numpy_reference.py is not in this tree yet")
-        elif not env.py_has("numpy"):
-            self.available, self.why = False, "numpy peer: BENCH_PY has no numpy (venv failed)"
-        self.help = ""
-        if self.available:
-            self.help = bl.help_text([env.py, self.script])
-
-    def run(self, case, dataset, args, out_dir, size, noise, mp, method="numpy peer"):
-        out_dir.mkdir(parents=True, exist_ok=True)
-        js = out_dir / "peer.json"
-        r = bl.run_timed([self.env.py, self.script] + args + ["--json", js],
-                         out_dir / "peer.log")
-        if not r.ok():
-            case.skip(f"numpy peer on {dataset} {size} {noise}: {r.why()}")
-            return None
-        doc = bl.load_json(js)
-        if doc is None:
-            case.skip(f"numpy peer on {dataset} {size}: no JSON in {js}")
-            return None
-        flat = bl.flatten(doc)
-        case.add(dataset, method, size, noise, "wall_s", r.wall_s, "s")
-        case.add(dataset, method, size, noise, "s_per_MP", r.wall_s / mp, "s/MP")
-        if r.max_rss_mib is not None:
-            case.add(dataset, method, size, noise, "peak_rss_MiB", r.max_rss_mib, "MiB")
-        for metric, (v, unit) in map_eval(flat).items():
-            case.add(dataset, method, size, noise, metric, v, unit)
-        for k, v in flat.items():
-            if k.lower().startswith(("timings", "time")):
-                stage = k.split(".")[-1]
-                case.add(dataset, method, size, noise, f"stage_{stage}_s_per_MP",
-                         v / 1e3 / mp if k.lower().endswith("ms") or "ms" in k.lower() else v / mp,
-                         "s/MP")
-        return flat
-
-    def run_sim(self, case, stack, out_dir, size, noise, mp):
-        return self.run(case, "virtual", [stack, "--truth", stack / "truth"], out_dir, size,
-                        noise, mp)
-
-
 def write_sentences(case, grid):
     """Plain sentences from the measured rows: where robust beats the paper and where the
     project loses (issue item 4)."""
@@ -164,12 +115,34 @@ def write_sentences(case, grid):
         if rob is not None and pap is not None:
             case.say(f"- {size} noise={noise}: normal mean error robust {bl.fmt(rob)}° vs paper "
                      f"{bl.fmt(pap)}° vs least squares {bl.fmt(non)}°.")
-        t_rob, t_peer = get("robust (default)", "s_per_MP"), get("numpy peer", "s_per_MP")
-        e_peer = get("numpy peer", "normal_mean_deg")
-        if t_rob and t_peer:
-            verdict = ("at equal or lower error" if e_peer is None or rob is None or
-                       rob <= e_peer + 1e-9 else "but with HIGHER normal error than numpy")
-            case.say(f"  speed vs numpy peer: {t_peer / t_rob:.1f}× faster (end to end, incl. "
-                     f"I/O) {verdict} (numpy {bl.fmt(e_peer)}°).")
-            case.add("virtual", "robust (default)", size, noise, "speedup_vs_numpy",
-                     t_peer / t_rob, "x")
+        t_rob = get("robust (default)", "s_per_MP")
+        if t_rob:
+            case.say(f"  end to end (read, estimate, specular fit, write EXR): "
+                     f"{t_rob:.2f} s/MP = {1 / t_rob:.2f} MP/s for the default.")
+
+
+def google_bench_rows(case, exe, out_json, log, dataset, quick, extra=()):
+    """Runs a Google Benchmark binary (JSON out) and adds one MP_per_s row per benchmark:
+    from a counter named like MP/s or MPix/s, else items_per_second (pixels) / 1e6."""
+    args = [exe, "--benchmark_format=json", f"--benchmark_out={out_json}",
+            "--benchmark_out_format=json"]
+    if quick:
+        args.append("--benchmark_min_time=0.2")
+    args += list(extra)
+    r = bl.run_timed(args, log, timeout_s=1800)
+    doc = bl.load_json(out_json) if r.ok() else None
+    if doc is None:
+        case.skip(f"{exe.name}: {r.why()}")
+        return 0
+    n = 0
+    for b in doc.get("benchmarks", []):
+        if b.get("run_type") == "aggregate":
+            continue
+        mps = next((v for k, v in b.items() if re.fullmatch(r"MP(ix)?(/|_per_)s", k)), None)
+        if mps is None and "items_per_second" in b:
+            mps = b["items_per_second"] / 1e6
+        if mps is None:
+            continue
+        case.add(dataset, b.get("name", "?"), "-", "-", "MP_per_s", mps, "MP/s")
+        n += 1
+    return n
