@@ -42,15 +42,21 @@ ChannelLinearity Threshold(const std::vector<std::pair<double, double>>& pairs, 
   }
   out.saturation_level = Percentile(ys, 0.999);
   std::vector<double> centre, dep;
+  // Below a tenth of the highest level the ratio is dominated by noise (and the gains were
+  // fitted there): the departure is searched above it.
+  const double floor = 0.1 * Percentile(ys, 0.999);
   for (int b = 0; b < kBins; ++b) {
     if (ratios[static_cast<size_t>(b)].size() < 8) continue;
+    if (std::exp(lo_log + (b + 0.5) * span / kBins) < floor) continue;
     centre.push_back(std::exp(lo_log + (b + 0.5) * span / kBins));
     dep.push_back(1.0 - Percentile(ratios[static_cast<size_t>(b)], 0.5));
   }
   double sq = 0.0;
   int n = 0;
   for (size_t i = 0; i < dep.size(); ++i) {
-    const bool departs = dep[i] > max_dep && (i + 1 == dep.size() || dep[i + 1] > max_dep);
+    // Departing: this bin and the next two (or all that remain), against noise.
+    bool departs = dep[i] > max_dep;
+    for (size_t k = i + 1; k < std::min(dep.size(), i + 3); ++k) departs = departs && dep[k] > max_dep;
     if (!departs) {
       sq += dep[i] * dep[i], ++n;
       continue;

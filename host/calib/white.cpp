@@ -158,6 +158,13 @@ Result<WhiteCalibration> CalibrateWhite(const std::vector<FrameSet>& sets,
     const double sum = w.mean_rgb[0] + w.mean_rgb[1] + w.mean_rgb[2];
     rs.push_back(w.mean_rgb[0] / sum), bs.push_back(w.mean_rgb[2] / sum), ls.push_back(sum / 3);
   }
+  // With lamp positions, the level is compared after dividing by the near-light model at the
+  // canvas centre (cos θ / r² = z / r³): a lamp nearer or more overhead is brighter by design.
+  bool positions_known = pos.size() == nl;
+  for (const auto& p : pos) positions_known = positions_known && p.has_value();
+  if (positions_known) {
+    for (size_t j = 0; j < nl; ++j) ls[j] /= pos[j]->z() / std::pow(pos[j]->norm(), 3);
+  }
   const double mr = Median(rs), mb = Median(bs), ml = Median(ls);
   char msg[200];
   for (size_t j = 0; j < nl; ++j) {
@@ -167,8 +174,8 @@ Result<WhiteCalibration> CalibrateWhite(const std::vector<FrameSet>& sets,
       cal.lamps[j].flags.push_back(msg);
     }
     if (std::abs(ls[j] / ml - 1.0) > opt.level_tolerance) {
-      std::snprintf(msg, sizeof msg, "level: %.0f against the lamps' median %.0f (%+.0f %%)", ls[j],
-                    ml, 100.0 * (ls[j] / ml - 1.0));
+      std::snprintf(msg, sizeof msg, "level%s: %+.0f %% from the lamps' median",
+                    positions_known ? " (after cos/r^2)" : "", 100.0 * (ls[j] / ml - 1.0));
       cal.lamps[j].flags.push_back(msg);
     }
   }
@@ -176,9 +183,7 @@ Result<WhiteCalibration> CalibrateWhite(const std::vector<FrameSet>& sets,
   // (L − X)_z / |L − X|³.  The ratio measured / model, divided by the lamps' median ratio map
   // (which carries the lens vignetting and the board's own unevenness), is flat for a lamp
   // that behaves like the others.
-  bool all_known = pos.size() == nl && opt.pixel_pitch_mm > 0.0;
-  for (const auto& p : pos) all_known = all_known && p.has_value();
-  if (!all_known) return cal;
+  if (!positions_known || !(opt.pixel_pitch_mm > 0.0)) return cal;
   const int w_px = cal.lamps[0].mean.width(), h_px = cal.lamps[0].mean.height();
   std::vector<std::vector<double>> ratio(nl);
   for (size_t j = 0; j < nl; ++j) {

@@ -34,7 +34,9 @@ TEST(Estimate, ArchiveIsCompleteFiniteAndReportsWhatWasModelled) {
   EXPECT_FALSE(r->archive.basis_source.empty());
   EXPECT_FALSE(r->archive.camera.empty());
   // 32 × 32 px cannot hold 50 reliable highlight samples: the lobe is declined with a reason.
-  if (!r->archive.specular.present) EXPECT_FALSE(r->archive.specular.reason.empty());
+  if (!r->archive.specular.present) {
+    EXPECT_FALSE(r->archive.specular.reason.empty());
+  }
   const auto j = nlohmann::json::parse(r->report_json);
   EXPECT_TRUE(j["modelled"].contains("ambient"));
   EXPECT_TRUE(j["modelled"].contains("specular"));

@@ -4,7 +4,6 @@
 
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <random>
 
 #include <Eigen/Dense>
@@ -97,8 +96,6 @@ TEST(ReflectanceTest, ColorCheckerThroughCanon5DMarkIIUnderAMatchesTheThreeChann
   for (size_t k = 0; k < cc->size(); ++k) {
     const spectral::Spectrum& s = cc->at(k);
     const Eigen::Vector3d sigma = model->Solve(RhoPrime(f.camera, f.a, s));
-    const Eigen::Vector3d plain = model->SolveMatrix() * RhoPrime(f.camera, f.a, s);
-    if (std::getenv("IMPASTO_VERBOSE")) std::printf("%-20s dE_A %.3f bounded %d\n", cc->names()[k].c_str(), DeltaE(s, FromSigma(f.basis, sigma), f.a, f.cmfs), (plain - sigma).norm() > 0);
     ASSERT_TRUE(sigma.allFinite());
     const spectral::Spectrum est = FromSigma(f.basis, sigma);
     const spectral::Spectrum proj = Reconstruct(f.basis, ProjectOntoBasis(f.basis, s));

@@ -121,7 +121,10 @@ int RunDataset(const std::filesystem::path& dir, std::vector<int> fit) {
     if (fit_set.count(static_cast<int>(j + 1))) continue;
     const imaging::Frame& f = all->frames[j];
     auto ours = PredictFrame(est->archive, *all, j);
-    if (!ours.ok()) return 1;
+    if (!ours.ok()) {
+      std::printf("%s: %s\n", dir.string().c_str(), ours.error().ToString().c_str());
+      return 1;
+    }
     const imaging::ImageF p = ptm->Predict(f.lamp.direction);
     imaging::ImageU16 pu(p.width(), p.height(), 3);
     for (size_t k = 0; k < pu.sample_count(); ++k) {

@@ -108,7 +108,8 @@ inline double LambertFactor(const TsGeometry& g) {
 namespace impasto::render {
 
 // arccos on [0, 1] by Abramowitz & Stegun (1964) eq. 4.4.46: acos x = √(1−x) Σ a_k x^k with
-// |error| ≤ 2e-8 rad.  Used only where n·q ≥ 0 is guaranteed (lit and visible: q ∝ l + v).
+// |error| ≤ 2e-8 rad (2.18e-8 measured, at x = 0).  Used only where n·q ≥ 0 is guaranteed
+// (lit and visible: q ∝ l + v).
 inline double AcosUnitInterval(double x) {
   x = std::clamp(x, 0.0, 1.0);
   const double p =
@@ -122,7 +123,7 @@ inline double AcosUnitInterval(double x) {
 }
 
 // ComputeTsGeometry with φ from AcosUnitInterval when lit and visible (there n·q ≥ 0); the
-// result differs from ComputeTsGeometry only in phi_rad, by at most 2e-8 rad.
+// result differs from ComputeTsGeometry only in phi_rad, by at most 2.2e-8 rad.
 inline TsGeometry ComputeTsGeometryFast(const Eigen::Vector3d& n, const Eigen::Vector3d& l,
                                         const Eigen::Vector3d& v) {
   TsGeometry g;

@@ -172,8 +172,9 @@ TEST(ReflectionTest, NoNanAtGrazingOrOppositeDirections) {
 
 TEST(ReflectionTest, FastArccosAndPrecomputedFresnelMatchTheReference) {
   for (double x = 0.0; x <= 1.0; x += 1.0 / 4096) {
-    // Abramowitz & Stegun 4.4.46 states |ε| ≤ 2e-8 rad.
-    EXPECT_NEAR(AcosUnitInterval(x), std::acos(x), 2.1e-8) << x;
+    // Abramowitz & Stegun 4.4.46 states |ε| ≤ 2e-8 rad; with its 10-digit coefficients the
+    // measured worst case is 2.18e-8 (at x = 0: a0 = 1.5707963050 vs π/2), hence 2.5e-8.
+    EXPECT_NEAR(AcosUnitInterval(x), std::acos(x), 2.5e-8) << x;
   }
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> theta(0.0, 1.4), az(0.0, 2 * M_PI);
@@ -183,7 +184,7 @@ TEST(ReflectionTest, FastArccosAndPrecomputedFresnelMatchTheReference) {
     const TsGeometry ref = ComputeTsGeometry(n, l, v), fast = ComputeTsGeometryFast(n, l, v);
     ASSERT_EQ(ref.lit_and_visible, fast.lit_and_visible);
     if (!ref.lit_and_visible) continue;
-    EXPECT_NEAR(fast.phi_rad, ref.phi_rad, 2.1e-8);
+    EXPECT_NEAR(fast.phi_rad, ref.phi_rad, 2.5e-8);
     const double f = FresnelDielectric(ref.cos_theta_q, 1.45);
     // Same formula, F passed in: equal to rounding, except where D < 4e-44 is cut to 0.
     EXPECT_NEAR(TsSpecularFactorWithFresnel(ref, 0.1, 50, f), TsSpecularFactor(ref, 0.1, 50, 1.45),

@@ -14,6 +14,7 @@ while [ $# -gt 0 ]; do
   esac
 done
 bin="$(cd "$build_dir/bin" && pwd)"
+root="$(cd "$(dirname "$0")/../.." && pwd)"
 out="$(cd "$build_dir" && pwd)/demo"
 rm -rf "$out"
 mkdir -p "$out"
@@ -28,13 +29,13 @@ trap cleanup EXIT
 if [ -x "$bin/impasto-fw-sim" ] && has_cmd rig; then
   step "lamp controller: impasto-fw-sim on a unix socket"
   sock="$out/fw.sock"
-  "$bin/impasto-fw-sim" --socket "$sock" --control "$out/fw-control.sock" >"$out/fw-sim.log" 2>&1 &
+  "$bin/impasto-fw-sim" --link "unix:$sock" --control "$out/fw-control.sock" >"$out/fw-sim.log" 2>&1 &
   fw_pid=$!
   for _ in $(seq 50); do [ -S "$sock" ] && break; sleep 0.1; done
   "$impasto" rig --port "unix:$sock" identify
-  if [ -f "$(dirname "$0")/booth9_sequence.json" ]; then
-    "$impasto" rig --port "unix:$sock" sequence "$(dirname "$0")/booth9_sequence.json"
-  fi
+  step "lamp controller: the booth's nine lamps and a dark frame, one trigger each"
+  "$impasto" rig --port "unix:$sock" --stats sequence "$root/firmware/examples/nine_lamps_and_dark.json"
+  "$impasto" rig --port "unix:$sock" status
 fi
 
 if has_cmd simulate; then
