@@ -111,9 +111,9 @@ double OutlineResidual(const SphereOutline& o, const Eigen::Vector2d& p) {
 // A mirror sphere resting on a lit card shows the card in its outer ring (normals tilted past
 // 45° reflect downward), dimmed by the mirror's reflectance, and the dark booth inside: so
 // the silhouette is the OUTERMOST strong drop, not the dark disc's edge.  Each ray's drop is
-// located coarsely as the outermost peak of the inward difference reaching 30 % of the ray's
-// largest, then refined as the crossing of the midpoint between the levels 1.5 px either
-// side (for an edge blurred by the pixel's box filter the half-level crossing of the local
+// located coarsely as the outermost peak of the inward difference reaching 15 % of the
+// background level, then refined as the crossing of the midpoint between the levels within
+// 1.5 px either side (for an edge blurred by the pixel's box filter the half-level crossing of the local
 // step is the edge, whatever the step's height).  Rays without a clean drop are skipped.
 std::vector<Eigen::Vector2d> EdgePoints(const ImageF& im, const Eigen::Vector2d& c, double r_in,
                                         double r_out) {
@@ -151,10 +151,17 @@ std::vector<Eigen::Vector2d> EdgePoints(const ImageF& im, const Eigen::Vector2d&
     }
     if (peak < 0) continue;
     const double rho0 = r_out - peak * kStep;
-    const double outside = at(rho0 + 1.5), inside = at(rho0 - 1.5);
+    // Levels either side: the brightest just outside and the darkest just inside, so that a
+    // rim darker than the ring further in (the mirror showing the card's contact shadow)
+    // does not pull the half-level crossing outward.
+    double outside = at(rho0 + 1.5), inside = at(rho0 - 1.5);
+    for (double off = 0.5; off < 1.5; off += 0.25) {
+      outside = std::max(outside, at(rho0 + off));
+      inside = std::min(inside, at(rho0 - off));
+    }
     if (!(outside - inside > 0.5 * strong)) continue;
     const double mid = 0.5 * (outside + inside);
-    double prev_rho = rho0 + 1.5, prev = outside;
+    double prev_rho = rho0 + 1.5, prev = at(prev_rho);
     for (double rho = prev_rho - 0.05; rho >= rho0 - 1.5; rho -= 0.05) {
       const double v = at(rho);
       if (v < mid) {

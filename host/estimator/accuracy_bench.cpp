@@ -34,13 +34,22 @@ std::vector<Variant> Variants() {
   EstimatorOptions paper;
   paper.selection = Selection::kPaperRule;
   v.push_back({"paper (w1=1.2, w2=0.1)", paper});
-  EstimatorOptions paper_min;
+  EstimatorOptions paper_min;  // improvement 2 alone, on top of the paper's rule
   paper_min.robust_use_w1 = true;
   paper_min.residual_rejection = false;
+  paper_min.specular_cone_deg = 0.0;
   v.push_back({"paper + min kept/cond re-admission", paper_min});
-  EstimatorOptions resid;
+  EstimatorOptions resid;  // improvement 1 alone
   resid.enforce_min_kept = false;
-  v.push_back({"residual rejection only", resid});
+  resid.specular_cone_deg = 0.0;
+  v.push_back({"residual (LOO) rejection only", resid});
+  EstimatorOptions cone;  // model-based highlight rejection alone
+  cone.enforce_min_kept = false;
+  cone.residual_rejection = false;
+  v.push_back({"model-based (half-vector cone) only", cone});
+  EstimatorOptions no_cone;
+  no_cone.specular_cone_deg = 0.0;
+  v.push_back({"robust without the cone", no_cone});
   EstimatorOptions robust;
   v.push_back({"robust (default)", robust});
   EstimatorOptions lum;

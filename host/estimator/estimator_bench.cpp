@@ -11,6 +11,7 @@
 #include <fstream>
 #include <string>
 
+#include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
 
 #include "estimator/estimator.h"

@@ -68,9 +68,9 @@ TEST(Estimate, ConfidenceOrdersWellAndIllPosedPixels) {
 
 // DiLiGenT 9-light subset (../shared/data/README.md): the robust default must beat plain
 // least squares and the paper's rule on both mean and median angular error.  Measured
-// (docs/estimator.md): ball robust 1.92° / 1.86°, paper 2.69° / 1.90°, LS 4.14° / 2.58°;
-// cat robust 6.25° / 4.21°, paper 7.96° / 4.69°, LS 8.89° / 6.48°.  Asserted with margins of
-// 0.3° (mean) and 0.02° (median, the ball's median margin is small: stated as such).
+// (docs/estimator.md): ball robust 1.94° / 1.87°, paper 2.69° / 1.90°, LS 4.14° / 2.58°;
+// cat robust 6.24° / 4.20°, paper 7.96° / 4.69°, LS 8.89° / 6.48°.  Asserted with margins of
+// 0.3° (mean) and 0.02° (median; the ball's median margin is only 0.03°: stated as such).
 TEST(Estimate, DiligentNineLightsRobustBeatsLeastSquaresAndPaperRule) {
   const auto shared = SharedDataDir();
   if (!shared || !std::filesystem::exists(*shared / "diligent")) {

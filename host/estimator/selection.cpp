@@ -13,6 +13,10 @@ namespace {
 constexpr float kMinOneMinusHat = 1e-3f;
 // Planes stay finite: rank-deficient subsets report this instead of ∞.
 constexpr float kMaxReportedSqrtCond = 1e6f;
+// Model-based highlight rejection needs a leave-one-out excess of at least 0.5 % of the
+// albedo (above 16-bit quantisation) before it drops a sample.  Measured on DiLiGenT: 2 %
+// loses most of the gain (ball median 2.21° instead of 1.87°), 0.5 % keeps it.
+constexpr float kConeMinFraction = 0.005f;
 // A normal this far below the image plane is not a fit of a visible surface.
 constexpr float kMinNormalZ = -0.2f;
 
@@ -145,7 +149,10 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
         if (!(qn > 1e-6f)) continue;
         const float c = (b[0] * q.x() + b[1] * q.y() + b[2] * q.z()) / (albedo * qn);
         const float omh = 1.0f - sol.hat[static_cast<size_t>(j)];
-        if (c > best_cos && omh >= kMinOneMinusHat && ps.g[j] - Dot(b, l) > 0.0f) {
+        // Brighter than predicted by more than quantisation: a clean Lambertian pixel keeps
+        // all its samples (its q_j are all inside the cone).
+        if (c > best_cos && omh >= kMinOneMinusHat &&
+            (ps.g[j] - Dot(b, l)) / omh > kConeMinFraction * albedo) {
           best = j;
           best_cos = c;
         }

@@ -46,9 +46,11 @@ Result<imaging::ImageU16> PredictFrame(const archive::Archive& archive,
   if (stack.camera) {
     camera = *stack.camera;
   } else {
-    IMPASTO_ASSIGN_OR_RETURN(camera, spectral::LoadCamera(archive.camera.empty()
-                                                              ? spectral::kDefaultCamera
-                                                              : std::string_view(archive.camera)));
+    // The estimator records the camera name, with a note in parentheses when it was assumed
+    // ("Canon EOS 5D Mark II (assumed ...)"): the name is what precedes the note.
+    std::string name = archive.camera.substr(0, archive.camera.find(" ("));
+    if (name.empty()) name = std::string(spectral::kDefaultCamera);
+    IMPASTO_ASSIGN_OR_RETURN(camera, spectral::LoadCamera(name));
   }
   Light light;
   light.spd = archive.capture_illuminant_spd;

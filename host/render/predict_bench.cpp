@@ -132,6 +132,27 @@ int RunDataset(const std::filesystem::path& dir, std::vector<int> fit) {
       pu.data()[k] = static_cast<uint16_t>(std::lround(std::clamp(code, 0.0, std::min(65535.0, all->white_level))));
     }
     const Score a = Compare(*ours, f.image, *all), b = Compare(pu, f.image, *all);
+    if (n == 0) {
+      // Overall level of the first prediction against its capture, per channel: a scale or
+      // white-balance error shows here before it shows in PSNR.
+      double so[3] = {0, 0, 0}, st[3] = {0, 0, 0};
+      for (size_t k = 0; k < f.image.sample_count(); ++k) {
+        so[k % 3] += ours->data()[k];
+        st[k % 3] += f.image.data()[k];
+      }
+      double q = 0, s0 = 0;
+      for (size_t k = 0; k < est->archive.confidence.sample_count(); ++k) {
+        q += est->archive.confidence.data()[k];
+        s0 += est->archive.coefficients[0].data()[k];
+      }
+      std::printf("  %s first held-out frame %s: predicted/captured sums %.3f %.3f %.3f; lamp "
+                  "(%.2f %.2f %.2f); mean Q %.3f, mean σ0 %.3f, SPD(560) %.3g, canvas %.0fx%.0f mm\n",
+                  dir.filename().string().c_str(), f.file.c_str(), so[0] / st[0], so[1] / st[1],
+                  so[2] / st[2], f.lamp.direction.x(), f.lamp.direction.y(), f.lamp.direction.z(),
+                  q / est->archive.confidence.sample_count(), s0 / est->archive.confidence.sample_count(),
+                  est->archive.capture_illuminant_spd[32], est->archive.canvas_width_mm,
+                  est->archive.canvas_height_mm);
+    }
     ours_sum.psnr_db += a.psnr_db;
     ours_sum.delta_e += a.delta_e;
     ptm_sum.psnr_db += b.psnr_db;

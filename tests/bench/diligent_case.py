@@ -71,7 +71,8 @@ def run(env, case):
         truth = src / "Normal_gt.mat"
         mp = mask_megapixels(src)
         for lights, subset in LIGHT_SETS:
-            for name, args in variants:
+            # Quick: 96 lights with the 3 methods the issue names only.
+            for name, args in (variants[:3] if env.quick and subset is None else variants):
                 case.progress(f"{obj} {lights} {name}")
                 out = raw / f"{obj}_{lights.split()[0]}_{em.slug(name)}"
                 out.mkdir(parents=True, exist_ok=True)

@@ -68,7 +68,8 @@ def run(env, case):
         stack = simulate(env, case, w, h, noise)
         if stack is None:
             continue
-        for name, args in variants:
+        # Quick: the improvements only on the small stacks (the 1 MP stack: the 3 methods).
+        for name, args in (variants[:3] if env.quick and mp > 0.3 else variants):
             case.progress(f"{size} noise={noise} {name}")
             out = raw / f"{size}_{noise}_{em.slug(name)}"
             out.mkdir(exist_ok=True)
