@@ -14,7 +14,10 @@
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
 
+#include "estimator/basis.h"
 #include "estimator/estimator.h"
+#include "estimator/reflectance.h"
+#include "spectral/library.h"
 #include "estimator/estimator_test_util.h"
 
 namespace {
@@ -33,8 +36,9 @@ inline double Hash01(uint64_t k) {
   return static_cast<double>(k >> 11) * (1.0 / 9007199254740992.0);
 }
 
-// Lambertian bumps (tilts up to ~35°) with four paint colours, shot-like noise, a board at
-// ρ_W = 0.99, black level 256 and a dark frame.  Same formulas as numpy_reference.py.
+// Lambertian bumps (tilts up to ~35°) with four paint colours, uniform noise of ±20 codes, a
+// board at ρ_W = 0.99, black level 256 and a dark frame.  Same formulas as numpy_reference.py
+// (which keeps its own fixed colours: numpy applies no bounded solve).
 Stack Synthesise(int w, int h) {
   Stack s;
   s.source = "synthetic bench stack";
@@ -50,7 +54,25 @@ Stack Synthesise(int w, int h) {
     s.white[j] = ImageU16(w, h, 3);
   }
   s.dark = ImageU16(w, h, 3, 256);
-  const double albedo[4][3] = {{0.6, 0.5, 0.4}, {0.2, 0.3, 0.6}, {0.8, 0.75, 0.7}, {0.1, 0.4, 0.15}};
+  // Four ColorChecker patches as the camera sees them in white-board units (ρ′ = Hσ of their
+  // basis projection, eqs 7-8), so the reflectance step meets realistic colours; fallback
+  // camera-RGB values when the spectral data cannot be loaded.
+  double albedo[4][3] = {{0.6, 0.5, 0.4}, {0.2, 0.3, 0.6}, {0.8, 0.75, 0.7}, {0.1, 0.4, 0.15}};
+  auto cc = impasto::spectral::LoadReflectanceSet("colorchecker");
+  auto cam = impasto::spectral::LoadCamera(impasto::spectral::kDefaultCamera);
+  auto ill = impasto::spectral::LoadIlluminant("A");
+  auto basis = impasto::estimator::DefaultBasis();
+  if (cc.ok() && cam.ok() && ill.ok() && basis.ok()) {
+    auto model = impasto::estimator::ReflectanceModel::Create(*cam, *ill, *basis);
+    if (model.ok()) {
+      const int patches[4] = {0, 5, 12, 20};
+      for (int r = 0; r < 4; ++r) {
+        const auto sig = impasto::estimator::ProjectOntoBasis(*basis, cc->at(static_cast<size_t>(patches[r])));
+        const Eigen::Vector3d rgb = model->DiffuseRgb(Eigen::Vector3d(sig[0], sig[1], sig[2]));
+        for (int k = 0; k < 3; ++k) albedo[r][k] = rgb(k);
+      }
+    }
+  }
   tbb::parallel_for(0, h, [&](int y) {
     for (int x = 0; x < w; ++x) {
       const double u = 0.6 * std::sin(x * 0.05) * std::cos(y * 0.043);
@@ -130,6 +152,7 @@ int Dump(const char* dir) {
     std::fprintf(stderr, "%s\n", r.error().ToString().c_str());
     return 1;
   }
+  std::fprintf(stderr, "%s\n", r->report_json.c_str());
   std::ofstream f(std::string(dir) + "/cpp_normals.f32", std::ios::binary);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {

@@ -9,6 +9,7 @@
 #include "estimator/estimator_test_util.h"
 #include "estimator/light_solver.h"
 #include "estimator/photometric.h"
+#include "estimator/refine.h"
 
 namespace impasto::estimator {
 namespace {
@@ -183,6 +184,35 @@ TEST(Photometric, NoWhiteBoardDividesByLampIntensity) {
   auto run = RunPass(stack, opt);
   ASSERT_TRUE(run.ok());
   EXPECT_LT(CompareNormals(run->archive, truth).mean_deg, 0.05);
+}
+
+TEST(Photometric, RefinementWithTheTrueLobeKeepsHighlightPixelsAccurate) {
+  // Explaining the highlight with the true lobe (eq. 10) instead of dropping it must not make
+  // those pixels worse: mean error after ≤ before + 0.05° (noise-free, 16-bit quantisation).
+  SynthOptions o;
+  o.beta = 1.0;
+  o.gamma_rad = 0.1;
+  o.exposure_codes = 20000.0;
+  imaging::ImageF truth;
+  const auto stack = RenderStack(o, &truth);
+  EstimatorOptions opt;
+  auto run = RunPass(stack, opt);
+  ASSERT_TRUE(run.ok());
+  const auto before = CompareNormals(run->archive, truth);
+  auto setup = FlatFieldSetup::Create(stack, opt);
+  ASSERT_TRUE(setup.ok());
+  archive::SpecularLobe lobe;
+  lobe.present = true;
+  lobe.gamma_rad = o.gamma_rad;
+  lobe.beta = o.beta;
+  lobe.refractive_index = o.refractive_index;
+  auto rc = RefineWithSpecular(*setup, ResolveSelection(opt), ReflectanceStep{}, lobe, 1, run->archive,
+                               run->quality);
+  ASSERT_TRUE(rc.ok()) << rc.error().ToString();
+  EXPECT_GT(rc->candidates, 0);
+  const auto after = CompareNormals(run->archive, truth);
+  EXPECT_LE(after.mean_deg, before.mean_deg + 0.05) << "refined " << rc->refined;
+  EXPECT_TRUE(testing_util::AllFinite(run->archive));
 }
 
 TEST(Photometric, ThreadCountDoesNotChangeResults) {

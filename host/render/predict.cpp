@@ -31,6 +31,16 @@ View StackView(const imaging::Stack& stack, double width_mm, double height_mm) {
 
 }  // namespace
 
+imaging::Stack ScaleForEstimation(imaging::Stack stack) {
+  if (!stack.white.empty()) return stack;
+  const double range = stack.white_level - stack.black_level;
+  if (!(range > 0.0)) return stack;
+  for (auto& f : stack.frames) {
+    for (double& v : f.lamp.rgb_intensity) v *= range;
+  }
+  return stack;
+}
+
 Result<imaging::ImageU16> PredictFrame(const archive::Archive& archive,
                                        const imaging::Stack& stack, size_t index) {
   if (index >= stack.frames.size()) {

@@ -19,6 +19,13 @@
 
 namespace impasto::render {
 
+// For stacks without white frames (RTI, DiLiGenT) the estimator divides codes by the lamp's
+// rgb_intensity only, so ρ′ would be in raw codes (thousands) and its bounded reflectance
+// solve would clip.  Scaling every rgb_intensity by (white_level − black_level) makes ρ′ a
+// fraction of full scale, as the white board does for booth stacks.  PredictFrame must then
+// be given the same scaled stack.  Stacks with white frames are returned unchanged.
+imaging::Stack ScaleForEstimation(imaging::Stack stack);
+
 // Linear code values (as Stack frames hold them) predicted for frame `index` of `stack`.
 // The camera and lamp SPD are the archive's own (what σ was estimated with); the view is
 // the stack's camera: orthographic, or a pinhole at camera_distance_mm on the axis.

@@ -85,7 +85,12 @@ Score Compare(const imaging::ImageU16& pred, const imaging::ImageU16& truth, con
 }
 
 int RunDataset(const std::filesystem::path& dir, std::vector<int> fit) {
-  auto all = imaging::ReadStack(dir);
+  auto all_read = imaging::ReadStack(dir);
+  if (!all_read.ok()) {
+    std::printf("%s: %s\n", dir.string().c_str(), all_read.error().ToString().c_str());
+    return 1;
+  }
+  Result<imaging::Stack> all = ScaleForEstimation(*all_read);
   if (!all.ok()) {
     std::printf("%s: %s\n", dir.string().c_str(), all.error().ToString().c_str());
     return 1;

@@ -75,10 +75,17 @@ class Case:
                 return float(r[6])
         return None
 
+    def _relative(self, text):
+        # Committed reports carry no absolute paths of this machine: paths are shown
+        # relative to the project root.
+        root = str(self.env.root.resolve())
+        return str(text).replace(root + "/", "").replace(root, ".")
+
     def say(self, text):
-        self.lines.append(text)
+        self.lines.append(self._relative(text))
 
     def skip(self, why):
+        why = self._relative(why)
         self.skips.append(why)
         self.progress("skipped: " + why)
 

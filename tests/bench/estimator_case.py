@@ -112,7 +112,7 @@ def microbench(env, case):
     rows = [(float(r[6]), r[2]) for r in case.rows if r[1] == "estimator_bench"]
     worst = min(rows)
     case.say(f"- per-pixel pass (flat-field, selection, normals, reflectance; Google "
-             f"Benchmark): slowest configuration {worst[1]} at {worst[0]:.0f} MP/s (target "
+             f"Benchmark): slowest configuration {worst[1]} at {worst[0]:.2f} MP/s (target "
              f"≥ 50 MP/s: {'met' if worst[0] >= 50 else 'NOT met'}).")
     peer = env.root / "host" / "estimator" / "bench" / "numpy_reference.py"
     if not peer.exists():

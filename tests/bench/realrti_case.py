@@ -113,8 +113,17 @@ def run(env, case):
             pdir = raw / "predicted"
             if pdir.exists():
                 shutil.rmtree(pdir)
-            r = bl.run_timed([env.impasto, "predict", src, "--fit", fit_s, "--out", pdir],
-                             raw / "predict.log")
+            cmd = [env.impasto, "predict", src, "--fit", fit_s, "--out", pdir]
+            r = bl.run_timed(cmd, raw / "predict.log")
+            if not r.ok() and "unknown camera" in r.stderr and "--camera" in pred_help:
+                # Work-around: predict feeds the archive's camera label ("X (assumed ...)")
+                # back to the camera loader; naming the assumed camera explicitly is the
+                # same model (docs/renderer.md's default for stacks without spectral data).
+                case.skip(f"impasto predict on {item} without --camera: {r.why()[:160]}; "
+                          "retried with --camera 'Canon EOS 5D Mark II'")
+                if pdir.exists():
+                    shutil.rmtree(pdir)
+                r = bl.run_timed(cmd + ["--camera", "Canon EOS 5D Mark II"], raw / "predict.log")
             if r.ok():
                 pred_ppm = raw / "predicted_ppm"
                 if pred_ppm.exists():

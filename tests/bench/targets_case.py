@@ -31,6 +31,27 @@ def pick(rows, **kw):
     return [r for r in rows if all(r[k] == v for k, v in kw.items())]
 
 
+def losses(rows, table):
+    out = [f"- target not met: {t} — measured {m}." for t, m, ok in table if ok is False]
+    for obj in ("ball", "cat"):
+        r = pick(rows, case="diligent", dataset=obj, size="96 lights", method=ROBUST,
+                 metric="stage_photometric_pass_s_per_MP")
+        ls = pick(rows, case="diligent", dataset=obj, size="96 lights", method=LS,
+                  metric="stage_photometric_pass_s_per_MP")
+        if r and ls and ls[0]["value"] > 0:
+            out.append(f"- DiLiGenT {obj}, 96 lights: the robust selection's per-pixel pass "
+                       f"costs {r[0]['value'] / ls[0]['value']:.1f}× plain least squares "
+                       "(leave-one-out residual refits grow with the light count).")
+    d65 = pick(rows, case="estimator", method=ROBUST, metric="de00_D65")
+    cap = pick(rows, case="estimator", method=ROBUST, metric="de00_A")
+    if d65 and cap:
+        out.append(f"- colour: re-rendered under D65 the default's ΔE00 is "
+                   f"{d65[-1]['value']:.2f} against {cap[-1]['value']:.2f} under the capture "
+                   f"lamp ({d65[-1]['size']}, {d65[-1]['noise']} noise): the 3-basis floor from "
+                   "RGB under one lamp (METHOD.md), not a tuning problem.")
+    return out
+
+
 def main():
     env = bl.Env()
     rows = load(env)
@@ -41,7 +62,7 @@ def main():
     if k:
         worst = min(k, key=lambda r: r["value"])
         table.append(("per-pixel estimator ≥ 50 MP/s",
-                      f"slowest kernel {worst['method']}: {worst['value']:.0f} MP/s "
+                      f"slowest kernel {worst['method']}: {worst['value']:.2f} MP/s "
                       f"({len(k)} kernels)", worst["value"] >= 50.0))
     else:
         table.append(("per-pixel estimator ≥ 50 MP/s", "not measured (estimator_bench "
@@ -96,6 +117,8 @@ def main():
              "| target | measured | met |", "|---|---|---|"]
     for t, m, ok in table:
         lines.append(f"| {t} | {m} | {'n/a' if ok is None else 'yes' if ok else 'NO'} |")
+    lines += ["", "Where the project loses (from the rows of this run):"]
+    lines += losses(rows, table) or ["- nowhere among the targets measured."]
     try:
         loadavg = pathlib.Path("/proc/loadavg").read_text().split()[:3]
         lines.append(f"\nLoad average at the end of the run (1/5/15 min): {' / '.join(loadavg)} on "

@@ -1,4 +1,4 @@
-#!/usr/bin/env python3
+#!/usr/bin/python3
 """Plain numpy implementation of the estimator's photometric pass (flat-field eq. 6, the
 robust selection, least-squares normals eq. 4, reflectance LS average and sigma = M rho'),
 for the speed comparison of issue item 9.  It synthesises the same stack as
