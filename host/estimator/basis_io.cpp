@@ -47,7 +47,7 @@ std::string BasisSidecarJson(const Basis& basis, const std::string& csv_text) {
                 "its sum over wavelength is positive";
   j["variance_fraction"] = {basis.variance_fraction[0], basis.variance_fraction[1],
                             basis.variance_fraction[2]};
-  j["generated_by"] = "impasto basis (host/cli/cmd_basis.cpp)";
+  j["generated_by"] = "impasto calibrate basis (host/cli/cmd_calibrate.cpp)";
   return j.dump(2) + "\n";
 }
 
@@ -115,7 +115,7 @@ Result<Basis> LoadBasisCsv(const std::filesystem::path& path) {
     if (j.contains("sha256") && j["sha256"].is_string() &&
         j["sha256"].get<std::string>() != spectral::Sha256Hex(text)) {
       return MakeError(ErrorCode::kParse, "checksum differs from the sidecar's sha256 (the CSV "
-                       "was edited; rebuild it with `impasto basis`)", file);
+                       "was edited; rebuild it with `impasto calibrate basis`)", file);
     }
     if (j.contains("source") && j["source"].is_string()) basis.source = j["source"];
     if (j.contains("variance_fraction") && j["variance_fraction"].is_array() &&

@@ -184,7 +184,7 @@ TEST(BasisTest, CommittedDefaultBasisFileMatchesTheBuiltBasis) {
   ASSERT_TRUE(built.ok()) << built.error().ToString();
   auto file = LoadBasisCsv(DefaultBasisPath());
   ASSERT_TRUE(file.ok()) << file.error().ToString()
-                         << " (regenerate: impasto basis --out calibration/basis/default_basis.csv)";
+                         << " (regenerate: impasto calibrate basis --out calibration/basis/default_basis.csv)";
   for (int c = 0; c < 3; ++c) {
     for (int l = 0; l < kN; ++l) {
       // 1e-12: the same SVD up to round-off across compilers/BLAS; a stale file differs by

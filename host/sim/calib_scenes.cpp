@@ -35,6 +35,16 @@ Status SetExposure(Simulation* sim) {
   return OkStatus();
 }
 
+// The target is a continuous grey wedge along x, like a photographic step wedge without
+// steps: reflectance target·2^(stops·(u − ½)) with u ∈ (0, 1) across the image, so the centre
+// column has the nominal reflectance.  Each frame then spans `stops` of levels, which fills
+// the gaps between exposure steps (a uniform target samples the response only at the steps,
+// and the knee falls between them).
+double WedgeFactor(int x, int width, double stops) {
+  const double u = (x + 0.5) / width;
+  return std::exp2(stops * (u - 0.5));
+}
+
 }  // namespace
 
 Result<Simulation> SimulateWhite(const SceneConfig& config, SimInputs inputs) {
@@ -96,7 +106,10 @@ Result<Simulation> SimulateLinearity(const SceneConfig& config, SimInputs inputs
       for (int x = 0; x < config.width; ++x) {
         const LampAt la = LampAtPoint(lamp, PixelToCanvasMm(x, y, config.width, config.height,
                                                             config.pixel_pitch_mm));
-        for (int i = 0; i < 3; ++i) e[3 * x + i] = k * la.falloff * std::max(0.0, la.l.z()) * grey[i];
+        const double wedge = WedgeFactor(x, config.width, lc.wedge_stops);
+        for (int i = 0; i < 3; ++i) {
+          e[3 * x + i] = k * wedge * la.falloff * std::max(0.0, la.l.z()) * grey[i];
+        }
       }
     };
     char name[32];
@@ -120,6 +133,8 @@ Result<Simulation> SimulateLinearity(const SceneConfig& config, SimInputs inputs
   t["scene"] = "linearity";
   t["lamp"] = lamp.name;
   t["target_reflectance"] = lc.target_reflectance;
+  t["wedge"] = {{"stops", lc.wedge_stops},
+                {"model", "reflectance = target_reflectance * 2^(stops * ((x + 0.5) / width - 0.5))"}};
   t["exposures"] = exposures;
   t["black_level_dn"] = sensor.black_dn();
   t["saturation_dn"] = sensor.white_dn();

@@ -81,7 +81,10 @@ struct LinearityConfig {
   int steps = 16;                   // exposures, geometric from min to max
   double min_fraction = 0.02;       // of full well (for the target's expected value)
   double max_fraction = 1.6;        // beyond saturation, so clipping is in the series
-  double target_reflectance = 0.18; // flat grey
+  double target_reflectance = 0.18; // grey at the centre column
+  // The target is a grey wedge along x spanning this many stops (calib_scenes.cpp), so each
+  // frame samples a range of levels between the exposure steps; 0 = a uniform target.
+  double wedge_stops = 2.0;
 };
 
 struct SceneConfig {

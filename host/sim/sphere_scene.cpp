@@ -89,6 +89,55 @@ struct SceneView {
   }
 };
 
+// Image position (0-based, pixel centres at integers, y down) of a canvas-frame point: the
+// pinhole at (0, 0, D) with focal length D / pitch (the pitch is the pixel's footprint on
+// z = 0), or the orthographic projection when D = 0.  A point above the canvas (a highlight
+// on a sphere) lands further out than its x, y in perspective: by the factor D / (D − z).
+Eigen::Vector2d ProjectPx(const SceneConfig& c, const Eigen::Vector3d& p) {
+  const double scale = c.camera_distance_mm > 0.0
+                           ? c.camera_distance_mm / (c.camera_distance_mm - p.z())
+                           : 1.0;
+  return {scale * p.x() / c.pixel_pitch_mm + 0.5 * c.width - 0.5,
+          0.5 * c.height - scale * p.y() / c.pixel_pitch_mm - 0.5};
+}
+
+// The sphere's true outline in the image.  Orthographic: a circle of radius R / pitch about
+// the centre's image.  Perspective: the cone of rays from the pinhole O tangent to the
+// sphere (half-angle α, sin α = R / |C − O|) cut by the plane z = 0 is an ellipse whose major
+// axis is radial (along the centre's image direction).  In the plane through the optical
+// axis and C, the tangent rays make angles θ ∓ α with the axis (θ = angle of C − O from the
+// downward axis), so they meet z = 0 at radial distances D tan(θ ∓ α): the ends of the major
+// axis.  The minor semi-axis is the half-chord of the conic at the ellipse's centre ρ_c:
+// with u = (ρ_c, y, −D) and a = (sin θ, 0, −cos θ), (u·a)² = cos²α |u|² gives y.
+json OutlineTruth(const SceneConfig& c, const Sphere& s) {
+  const double pitch = c.pixel_pitch_mm;
+  if (!(c.camera_distance_mm > 0.0)) {
+    const Eigen::Vector2d px = ProjectPx(c, Eigen::Vector3d(s.centre.x(), s.centre.y(), 0.0));
+    return {{"centre_px", {px.x(), px.y()}}, {"semi_major_px", s.radius / pitch},
+            {"semi_minor_px", s.radius / pitch}, {"major_angle_rad", 0.0}};
+  }
+  const double d_mm = c.camera_distance_mm;
+  const Eigen::Vector3d oc = s.centre - Eigen::Vector3d(0.0, 0.0, d_mm);
+  const double rho = std::hypot(oc.x(), oc.y());
+  const double theta = std::atan2(rho, -oc.z());
+  const double alpha = std::asin(std::min(1.0, s.radius / oc.norm()));
+  const double rho1 = d_mm * std::tan(theta - alpha), rho2 = d_mm * std::tan(theta + alpha);
+  const double rho_c = 0.5 * (rho1 + rho2);
+  const double ua = rho_c * std::sin(theta) + d_mm * std::cos(theta);
+  const double cos_a = std::cos(alpha);
+  const double minor_mm = std::sqrt(std::max(0.0, ua * ua / (cos_a * cos_a) - rho_c * rho_c - d_mm * d_mm));
+  // Radial unit vector in the canvas plane (any direction for a sphere on the axis).
+  const Eigen::Vector2d radial = rho > 1e-12 ? Eigen::Vector2d(oc.x() / rho, oc.y() / rho)
+                                             : Eigen::Vector2d(1.0, 0.0);
+  const Eigen::Vector2d centre_mm = rho_c * radial;
+  const Eigen::Vector2d px = ProjectPx(c, Eigen::Vector3d(centre_mm.x(), centre_mm.y(), 0.0));
+  return {{"centre_px", {px.x(), px.y()}},
+          {"semi_major_px", 0.5 * (rho2 - rho1) / pitch},
+          {"semi_minor_px", minor_mm / pitch},
+          // Image y grows downward, so the radial direction's angle flips sign.
+          {"major_angle_rad", std::atan2(-radial.y(), radial.x())}};
+}
+
 }  // namespace
 
 Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
@@ -181,8 +230,7 @@ Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
         x = s.centre + s.radius * (v + l).normalized();
         if (lamp.position_mm) l = (*lamp.position_mm - x).normalized();
       }
-      const Eigen::Vector2d px(x.x() / pitch + 0.5 * c.width - 0.5,
-                               0.5 * c.height - x.y() / pitch - 0.5);
+      const Eigen::Vector2d px = ProjectPx(c, x);
       highlights.push_back({{"point_mm", {x.x(), x.y(), x.z()}},
                             {"pixel", {px.x(), px.y()}},
                             {"light_direction", {l.x(), l.y(), l.z()}}});
@@ -201,9 +249,9 @@ Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
     spheres_truth.push_back(
         {{"centre_mm", {s.centre.x(), s.centre.y(), s.centre.z()}},
          {"radius_mm", s.radius},
-         {"centre_pixel", {s.centre.x() / pitch + 0.5 * c.width - 0.5,
-                           0.5 * c.height - s.centre.y() / pitch - 0.5}},
-         {"radius_px", s.radius / pitch}});
+         {"centre_pixel", {ProjectPx(c, s.centre).x(), ProjectPx(c, s.centre).y()}},
+         {"radius_px", s.radius / pitch},
+         {"outline", OutlineTruth(c, s)}});
   }
   json t;
   t["scene"] = "sphere";

@@ -41,6 +41,7 @@ def google_bench(env, case):
         name = b.get("name", "")
         path = "fast path" if "Fast" in name else "spectral path" if "Spectral" in name else name
         view = "perspective" if "Perspective" in name else "ortho"
+        view += ", 1 core" if "OneCore" in name else ", all cores"
         size = "3840x2160" if "4k" in name else "1920x1080" if "Hd" in name else "?"
         mps = b.get("MPix/s")
         if mps is None:
@@ -58,23 +59,27 @@ def find_archive(env):
     return cands[-1] if cands else None
 
 
-def diff_rel(a, b):
-    """RMS(a − b) / RMS(b) over all pixels and channels, from oiiotool's statistics."""
-    r = subprocess.run(["oiiotool", str(a), str(b), "--diff"], capture_output=True, text=True)
-    m = re.search(r"RMS error\s*=\s*([0-9.eE+-]+)", r.stdout + r.stderr)
-    s = subprocess.run(["oiiotool", str(b), "--mulc", "1", "--printstats"], capture_output=True,
-                       text=True)
-    rms = None
-    # --printstats reports per channel "Stats Avg" and "Stats StdDev"; RMS² = avg² + sd².
+def _rms(args):
+    """RMS over all pixels and channels of the image oiiotool makes from `args`:
+    --printstats gives per-channel mean and standard deviation, and RMS² = mean² + sd²."""
+    s = subprocess.run(["oiiotool"] + [str(x) for x in args] + ["--printstats"],
+                       capture_output=True, text=True)
     avg = re.search(r"Stats Avg:\s*([^\n(]+)", s.stdout)
     sd = re.search(r"Stats StdDev:\s*([^\n(]+)", s.stdout)
-    if avg and sd:
-        av = [float(x) for x in avg.group(1).split()]
-        sv = [float(x) for x in sd.group(1).split()]
-        rms = (sum(x * x + y * y for x, y in zip(av, sv)) / len(av)) ** 0.5
-    if not m or not rms:
+    if not avg or not sd:
         return None
-    return float(m.group(1)) / rms
+    av = [float(x) for x in avg.group(1).split()]
+    sv = [float(x) for x in sd.group(1).split()]
+    return (sum(x * x + y * y for x, y in zip(av, sv)) / len(av)) ** 0.5
+
+
+def diff_rel(a, b):
+    """RMS(a − b) / RMS(b) over all pixels and channels (linear XYZ)."""
+    # --printstats prints 6 decimals: the difference is scaled by 1e6 before it is measured.
+    num, den = _rms([a, b, "--sub", "--mulc", "1e6"]), _rms([b])
+    if num is None or not den:
+        return None
+    return num / 1e6 / den
 
 
 def cli_render(env, case):
@@ -127,9 +132,9 @@ def main():
         google_bench(env, case)
         cli_render(env, case)
         fast = [float(r[6]) for r in case.rows if r[5] == "MP_per_s" and
-                r[2].startswith("fast path (ortho)")]
+                r[2] == "fast path (ortho, all cores)"]
         spec = [float(r[6]) for r in case.rows if r[5] == "MP_per_s" and
-                r[2].startswith("spectral path (ortho)")]
+                r[2] == "spectral path (ortho, all cores)"]
         if fast:
             met = "met" if fast[0] >= TARGET_MP_PER_S else "NOT met"
             case.say(f"- fast path {fast[0]:.0f} MP/s at 4K (target ≥ {TARGET_MP_PER_S:.0f}: "

@@ -70,7 +70,7 @@ def main():
 
     # 2. Renderer fast path >= 100 MP/s at 4K.
     f = [r for r in pick(rows, case="renderer", metric="MP_per_s")
-         if r["method"].startswith("fast path (ortho)")]
+         if r["method"] == "fast path (ortho, all cores)"]
     if f:
         table.append(("renderer fast path ≥ 100 MP/s", f"{f[0]['value']:.0f} MP/s "
                       f"({f[0]['size']}, render_bench)", f[0]["value"] >= 100.0))
