@@ -88,8 +88,10 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
   ReflectanceStep refl;
   refl.solve = model.SolveMatrix().cast<float>();
   refl.h = model.H().cast<float>();
-  // Coarse bound check every 25 nm (13 of the 61 samples); the bounded solve checks all 61.
-  for (int i = 0; i < spectral::kNumSamples; i += 5) {
+  // The bound check runs on all 61 samples with Solve's own bounds (see ReflectanceStep).
+  refl.check_lo = static_cast<float>(-model.bound_tolerance());
+  refl.check_hi = static_cast<float>(model.max_reflectance() + model.bound_tolerance());
+  for (int i = 0; i < spectral::kNumSamples; ++i) {
     refl.check_rows.emplace_back(static_cast<float>(basis.functions[0][i]),
                                  static_cast<float>(basis.functions[1][i]),
                                  static_cast<float>(basis.functions[2][i]));
@@ -115,7 +117,9 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
   // specular_max_pixels samples it, so a 24 MP stack needs no full-size normal image.
   const double pixels = static_cast<double>(w) * h;
   const int stride = std::max(1, static_cast<int>(std::ceil(std::sqrt(pixels / options.specular_max_pixels))));
-  imaging::ImageF spec_normals((w + stride - 1) / stride, (h + stride - 1) / stride, 3);
+  // Allocated only when the lobe is fitted: nothing but the outputs at (near) full size.
+  imaging::ImageF spec_normals;
+  if (options.fit_specular) spec_normals = imaging::ImageF((w + stride - 1) / stride, (h + stride - 1) / stride, 3);
   std::vector<SpecularCandidate> candidates;
   PassOutputs out;
   out.archive = &ar;

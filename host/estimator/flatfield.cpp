@@ -3,7 +3,8 @@
 //   I′_jc = (I_jc − D_c) / ((W_jc − D_c) / cos θ_Wj) × ρ_W,
 // the board's output at normal incidence being (W − D)/cos θ_W (eq. 3, board normal = +z, so
 // cos θ_Wj = l_j,z).  Without a white board (DiLiGenT) the frame is divided by the lamp's
-// rgb_intensity instead, and for a near lamp the 1/r² falloff is undone from its position.
+// rgb_intensity and by the code range (white_level − black_level), so that ρ′ is a fraction of
+// full scale as with a board; for a near lamp the 1/r² falloff is undone from its position.
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -170,7 +171,11 @@ Result<FlatFieldSetup> FlatFieldSetup::Create(const imaging::Stack& stack,
         return MakeError(ErrorCode::kInvalidArgument, "rgb_intensity must be positive and finite",
                          lamp_where + ".rgb_intensity");
       }
-      inv[static_cast<size_t>(c)] = static_cast<float>(1.0 / v);
+      // Without a board, I′ = (I − D) / (rgb_intensity · (white_level − black_level)): the
+      // full-scale division puts ρ′ in [0, 1]-ish units as the board's eq. (6) does, so the
+      // bounded reflectance solve (bounds in reflectance units) does not clip σ on raw codes.
+      const double scale = s.whites.empty() ? v * range : v;
+      inv[static_cast<size_t>(c)] = static_cast<float>(1.0 / scale);
     }
     s.inv_intensity.push_back(inv);
     if (lamp.position_mm) {
@@ -206,7 +211,7 @@ Result<FlatFieldSetup> FlatFieldSetup::Create(const imaging::Stack& stack,
   }
   s.describe = std::to_string(s.lights) + " lights, " +
                (s.near_lights ? "near point sources (per-pixel direction)" : "distant") + ", " +
-               (s.whites.empty() ? "no white board (divided by rgb_intensity)"
+               (s.whites.empty() ? "no white board (divided by rgb_intensity × (white_level − black_level))"
                                  : "white-board flat-field (eq. 6)") +
                ", " + (s.dark ? "dark frame" : "black level " + std::to_string(stack.black_level));
   return s;

@@ -148,6 +148,10 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
       q.kept_count.width() != s.width || q.kept_count.height() != s.height) {
     return MakeError(ErrorCode::kInternal, "photometric pass outputs not allocated to the stack size");
   }
+  if (out.rho_prime && (out.rho_prime->width() != s.width || out.rho_prime->height() != s.height ||
+                        out.rho_prime->channels() != 3)) {
+    return MakeError(ErrorCode::kInternal, "photometric pass: rho_prime must be width × height × 3");
+  }
 
   // Distant lights: one eager cache of every kept subset, shared read-only.
   const SubsetSolver shared_solver(s.centre_directions,
@@ -182,6 +186,19 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
         tile = &tile_storage;
       }
       for (int y = y0; y < y1; ++y) {
+        // Outputs are written straight into the archive and quality planes through row
+        // pointers (no per-pixel index arithmetic or temporaries).
+        float* nx_row = ar.normal_x.row(y);
+        float* ny_row = ar.normal_y.row(y);
+        float* s0_row = ar.coefficients[0].row(y);
+        float* s1_row = ar.coefficients[1].row(y);
+        float* s2_row = ar.coefficients[2].row(y);
+        float* conf_row = ar.confidence.row(y);
+        uint8_t* kept_row = q.kept_count.row(y);
+        float* cond_row = q.sqrt_cond.row(y);
+        uint8_t* flags_row = q.flags.row(y);
+        float* rho_row = out.rho_prime ? out.rho_prime->row(y) : nullptr;
+        const bool spec_row = out.specular_normals && y % out.specular_stride == 0;
         for (int x = x0; x < x1; ++x) {
           PixelResult r;
           if (InMask(s, x, y)) {
@@ -207,17 +224,19 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
           } else {
             r.flags = kFlagInvalid;
           }
-          ar.normal_x.at(x, y) = r.n[0];
-          ar.normal_y.at(x, y) = r.n[1];
-          for (int k = 0; k < 3; ++k) ar.coefficients[static_cast<size_t>(k)].at(x, y) = r.sigma[k];
-          ar.confidence.at(x, y) = r.q;
-          q.kept_count.at(x, y) = static_cast<uint8_t>(std::min(r.kept, 255));
-          q.sqrt_cond.at(x, y) = r.sqrt_cond;
-          q.flags.at(x, y) = r.flags;
-          if (out.rho_prime) {
-            for (int c = 0; c < 3; ++c) out.rho_prime->at(x, y, c) = r.rho[c];
+          nx_row[x] = r.n[0];
+          ny_row[x] = r.n[1];
+          s0_row[x] = r.sigma[0];
+          s1_row[x] = r.sigma[1];
+          s2_row[x] = r.sigma[2];
+          conf_row[x] = r.q;
+          kept_row[x] = static_cast<uint8_t>(std::min(r.kept, 255));
+          cond_row[x] = r.sqrt_cond;
+          flags_row[x] = r.flags;
+          if (rho_row) {
+            for (int c = 0; c < 3; ++c) rho_row[3 * x + c] = r.rho[c];
           }
-          if (out.specular_normals && x % out.specular_stride == 0 && y % out.specular_stride == 0) {
+          if (spec_row && x % out.specular_stride == 0) {
             for (int c = 0; c < 3; ++c)
               out.specular_normals->at(x / out.specular_stride, y / out.specular_stride, c) = r.n[c];
           }

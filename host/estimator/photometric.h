@@ -6,6 +6,7 @@
 
 #include <array>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -93,12 +94,18 @@ struct PassOutputs {
   float candidate_floor = 0.01f;  // ‖ρ_S‖/√3 below this is not a highlight candidate
 };
 
-// The reflectance step the pass applies: σ̂ = M ρ′ (eq. 8); when Ŝ(λ) leaves [0, 1] on the
-// coarse check grid, `bounded` (ReflectanceModel::Solve) gives the physically bounded σ.
+// The reflectance step the pass applies: σ̂ = M ρ′ (eq. 8); when Ŝ(λ) = check_rows·σ leaves
+// [check_lo, check_hi] (the model's own bounds, ReflectanceModel::bound_tolerance), `bounded`
+// (ReflectanceModel::Solve) gives the physically bounded σ.  The check must use the same
+// bounds and wavelengths as Solve: a tighter pre-check only sends pixels through Solve for it
+// to return the unconstrained σ again (the old [−0.02, 1.02] pre-check on 13 wavelengths did
+// that for half the bench's pixels at ~3.5 µs each).
 struct ReflectanceStep {
   Eigen::Matrix3f solve = Eigen::Matrix3f::Identity();
   Eigen::Matrix3f h = Eigen::Matrix3f::Identity();  // ρ_D = H σ (eq. 14)
-  std::vector<Eigen::Vector3f> check_rows;          // basis values at coarse wavelengths
+  std::vector<Eigen::Vector3f> check_rows;          // basis values at every sampled wavelength
+  float check_lo = -std::numeric_limits<float>::infinity();
+  float check_hi = std::numeric_limits<float>::infinity();
   const void* model = nullptr;                      // ReflectanceModel*, or null (no bounds)
   Eigen::Vector3d (*bounded)(const void* model, const Eigen::Vector3d& rho) = nullptr;
 };

@@ -19,6 +19,8 @@ constexpr float kMaxReportedSqrtCond = 1e6f;
 constexpr float kConeMinFraction = 0.005f;
 // A normal this far below the image plane is not a fit of a visible surface.
 constexpr float kMinNormalZ = -0.2f;
+// The reflectance pre-check stays this far inside the model's bounds (see SolveReflectance).
+constexpr float kBoundCheckMargin = 1e-4f;
 
 inline uint32_t MaskOf(const uint8_t* kept, int lights) {
   if (lights > kMaxCachedLights) return 0;
@@ -287,11 +289,15 @@ void SolveReflectance(const SelectionParams& p, const std::vector<Eigen::Vector3
   }
   const Eigen::Vector3f rho(acc[0] / weight, acc[1] / weight, acc[2] / weight);
   Eigen::Vector3f sigma = refl.solve * rho;  // eq. (8)
-  bool out_of_bounds = false;
+  // Float pre-check of Solve's own bounds, 1e-4 inside them so that float round-off (~1e-6
+  // here) never skips a pixel the double-precision check in Solve would bound.  Passing it
+  // means Solve would return this σ unchanged.
+  bool out_of_bounds = !sigma.allFinite();
+  const float lo = refl.check_lo + kBoundCheckMargin;
+  const float hi = refl.check_hi - kBoundCheckMargin;
   for (const auto& row : refl.check_rows) {
     const float s = row.dot(sigma);
-    // 2 % slack: noise alone must not send every dark pixel through the bounded solve.
-    if (s < -0.02f || s > 1.02f) {
+    if (s < lo || s > hi) {
       out_of_bounds = true;
       break;
     }
@@ -312,10 +318,15 @@ bool ExtractHighlight(const std::vector<Eigen::Vector3f>& dirs, int lights, cons
   int best = -1;
   float best_v = 0.0f;
   float best_cos = 0.0f;
+  bool clipped = false;
   for (int j = 0; j < lights; ++j) {
     if (ps.unusable[j]) continue;
     const float c = n.dot(dirs[static_cast<size_t>(j)]);
     if (c < 0.1f) continue;  // eq. (15) divides by cos θ_l: grazing lights only add noise
+    // A clipped sample's true ρ′ is unknown and at least what was read, so it may be the real
+    // j* even when another light reads higher: the pixel's highlight is censored, and keeping
+    // it (with the wrong light, or a truncated value) would bias the lobe low near its peak.
+    clipped = clipped || ps.saturated[j];
     const float v = ps.mean[j] / c;
     if (best < 0 || v > best_v) {
       best = j;
@@ -323,14 +334,22 @@ bool ExtractHighlight(const std::vector<Eigen::Vector3f>& dirs, int lights, cons
       best_cos = c;
     }
   }
-  if (best < 0 || ps.saturated[best]) return false;
+  if (best < 0 || clipped) return false;
   const Eigen::Vector3f sigma(r.sigma[0], r.sigma[1], r.sigma[2]);
   const Eigen::Vector3f rho_d = refl.h * sigma;  // eq. (14)
   Eigen::Vector3d rho_s;
   for (int k = 0; k < 3; ++k) rho_s(k) = ps.f[best][k] / best_cos - rho_d(k);  // eq. (16)
-  if (rho_s.norm() / std::sqrt(3.0) < floor) return false;
+  if (!rho_s.allFinite()) return false;
+  // `floor` only drops samples that are negative beyond it (ρ′ well under the diffuse
+  // prediction: a shadow or a wrong normal, not a highlight).  Faint positive samples must
+  // stay: the fit's reliability test is the MEDIAN of each φ bin (ResampleEvenly), and
+  // dropping the faint majority here left only the noise peaks in the far tail, which made
+  // every tail bin look reliable and widened γ ~4× on the simulated painting.
+  if (rho_s.mean() < -static_cast<double>(floor)) return false;
   out.light = best;
   out.rho_s = rho_s;
+  // The lamp direction of this pixel's tile (near lamps vary over the canvas).
+  out.light_direction = dirs[static_cast<size_t>(best)].normalized();
   return true;
 }
 

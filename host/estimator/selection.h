@@ -61,8 +61,9 @@ void SolveReflectance(const SelectionParams& params, const std::vector<Eigen::Ve
                       int lights, const ReflectanceStep& refl, const PixelSamples& ps,
                       PixelResult& r);
 
-// Eq. (16): j* = argmax_j of ρ′_j over all lights, ρ_S = ρ′_{j*} − ρ_D.  False when j* is
-// clipped (its value is unknown) or ‖ρ_S‖/√3 is below `floor`.
+// Eq. (16): j* = argmax_j of ρ′_j over all lights, ρ_S = ρ′_{j*} − ρ_D, with the direction
+// of j* at this pixel.  False when any candidate light is clipped (the highlight is censored)
+// or the mean of ρ_S is below −floor; faint positive samples are kept for the fit's median.
 bool ExtractHighlight(const std::vector<Eigen::Vector3f>& directions, int lights,
                       const ReflectanceStep& refl, const PixelSamples& ps, const PixelResult& r,
                       float floor, SpecularCandidate& out);

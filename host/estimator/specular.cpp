@@ -168,6 +168,10 @@ Result<SpecularFitResult> FitSpecularLobe(const SpecularFitInput& input,
                        fmt::format("light index {} with {} lights", c.light, lights.size()),
                        fmt::format("specular candidate {}", k));
     }
+    if (!c.light_direction.allFinite()) {
+      return MakeError(ErrorCode::kInvalidArgument, "per-pixel light direction is not finite",
+                       fmt::format("specular candidate {}", k));
+    }
   }
   const Eigen::Vector3d view = input.view_direction.normalized();
 
@@ -198,8 +202,11 @@ Result<SpecularFitResult> FitSpecularLobe(const SpecularFitInput& input,
     // min_rho_s is applied to each φ bin's median (see ResampleEvenly), so that the faint
     // majority of a far-tail bin outvotes the few outliers that rise above the threshold.
     const double intensity = SpecularIntensity(c.rho_s);
-    TransformedSample s = TransformSpecularSample(n, lights[static_cast<size_t>(c.light)], view,
-                                                  intensity, input.refractive_index);
+    // Near lamps: the direction at the pixel, not at the canvas centre (see SpecularCandidate).
+    const double dir_norm = c.light_direction.norm();
+    const Eigen::Vector3d l = dir_norm > 1e-6 ? Eigen::Vector3d(c.light_direction.cast<double>() / dir_norm)
+                                              : lights[static_cast<size_t>(c.light)];
+    TransformedSample s = TransformSpecularSample(n, l, view, intensity, input.refractive_index);
     if (s.usable) samples.push_back(s);
   }
 

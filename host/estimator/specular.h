@@ -21,6 +21,11 @@ struct SpecularCandidate {
   int y = 0;
   int light = 0;            // index into `light_directions`
   Eigen::Vector3d rho_s;    // eq. (16), per channel
+  // The direction toward lamp `light` at this pixel (unit, camera frame), for near lamps
+  // whose direction varies over the canvas; zero = use light_directions[light].  With the
+  // booth's lamps 1 m away, the canvas-centre direction is off by up to ~7° at the corners of
+  // a 200 × 160 mm painting, which shifts φ by ~half that: as much as the lobe's γ (0.07 rad).
+  Eigen::Vector3f light_direction = Eigen::Vector3f::Zero();
 };
 
 struct SpecularFitInput {
@@ -33,7 +38,11 @@ struct SpecularFitInput {
 
 struct SpecularFitOptions {
   double max_tilt_deg = 50.0;         // §5.2: drop pixels whose normal tilts more than 50°
-  double smoothing_sigma_px = 1.5;    // 2-D smoothing of the normal field (OpenCV) before φ
+  // 2-D smoothing of the normal field (OpenCV) before φ (§5.2).  Off by default: the paper
+  // smoothed noisy normals, but the highlights sit on stroke ridges and walls a pixel or two
+  // wide, and a blur of σ = 1.5 px turns their normals by more than the lobe's width, which
+  // on the simulated painting broadened γ ~4× (docs/estimator.md, "Specular lobe").
+  double smoothing_sigma_px = 0.0;
   int phi_bins = 64;                  // resampling to even density along φ
   int min_samples = 50;               // fewer reliable samples: decline, "no specular lobe"
   double min_rho_s = 0.02;            // samples below this (white units) are not trusted

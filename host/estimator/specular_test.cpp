@@ -129,7 +129,11 @@ TEST(SpecularTest, NoiseAndTenPercentOutliersStayWithinFiveAndTenPercent) {
   noise.absolute = 0.01;
   noise.outliers = 0.10;
   Scene sc = MakeDome(160, kBeta, noise, 2);
-  auto fit = FitSpecularLobe(sc.input, {});  // defaults: smoothing σ = 1.5 px
+  SpecularFitOptions opt;
+  // 1° of normal noise on a smooth dome: here the paper's 2-D smoothing helps (it is off by
+  // default because on real relief it flattens the ridges that carry the highlights).
+  opt.smoothing_sigma_px = 1.5;
+  auto fit = FitSpecularLobe(sc.input, opt);
   ASSERT_TRUE(fit.ok()) << fit.error().ToString();
   ASSERT_TRUE(fit->lobe.present) << fit->lobe.reason;
   std::printf("noisy fit: %s\n", fit->lobe.reason.c_str());

@@ -40,6 +40,14 @@ Result<imaging::ImageF> Render(const Canvas& canvas, const Material& material,
                                const Lighting& lighting, const Camera& camera,
                                const ResponseSet& response, const RenderOptions& options);
 
+// Render into `image`, reusing its buffer when it already has the output's shape (w × h × 3):
+// a sweep or a preview loop then never pays for a fresh 100 MB frame (allocation and zero
+// fill alone take ~50 ms of one core at 3840×2160).  On error the image's content is
+// unspecified.
+Status RenderInto(const Canvas& canvas, const Material& material, const Lighting& lighting,
+                  const Camera& camera, const ResponseSet& response, const RenderOptions& options,
+                  imaging::ImageF* image);
+
 // XYZ (or camera RGB) of the perfect diffuser at normal incidence under the whole lighting,
 // the white that adaptation maps to the display white.
 Eigen::Vector3d SceneWhite(const Lighting& lighting, const ResponseSet& response);

@@ -4,6 +4,7 @@
 // coefficients, sampled bilinearly so the render resolution is independent of the archive's.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <vector>
 
@@ -59,10 +60,34 @@ class Canvas {
     return {(u - 0.5) * width_mm_, (0.5 - v) * height_mm_, 0.0};
   }
 
+  // Row-at-a-time access for the renderer's orthographic fast path (render.cpp): the bilinear
+  // taps of one axis, computed exactly as Sample does, so both give the same texel weights.
+  struct AxisTaps {
+    int i0 = 0, i1 = 0;
+    float frac = 0.0f;  // weight of i1
+  };
+  AxisTaps TapsU(double u) const { return Taps(u, width_); }
+  AxisTaps TapsV(double v) const { return Taps(v, height_); }
+  // Texel (x, y): nx, ny, nz, σ0, σ1, σ2, valid (1/0), pad.
+  static constexpr int kTexelFloats = 8;
+  const float* texel(int x, int y) const {
+    return &texels_[(static_cast<size_t>(y) * width_ + x) * kTexelFloats];
+  }
+
  private:
   // One texel: nx, ny, nz, σ0, σ1, σ2, valid, pad — 32 bytes, so a bilinear tap pair is one
   // or two cache lines and the hot loop reads one array, not six planes.
-  static constexpr int kStride = 8;
+  static constexpr int kStride = kTexelFloats;
+
+  // Texel centres sit at (i + 0.5) / n; clamp to the edge texels outside them.
+  static AxisTaps Taps(double t, int n) {
+    const double f = std::clamp(t * n - 0.5, 0.0, static_cast<double>(n - 1));
+    AxisTaps a;
+    a.i0 = static_cast<int>(f);
+    a.i1 = std::min(a.i0 + 1, n - 1);
+    a.frac = static_cast<float>(f - a.i0);
+    return a;
+  }
 
   int width_ = 0;
   int height_ = 0;

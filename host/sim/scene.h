@@ -75,6 +75,9 @@ struct SphereConfig {
   double lamp_radius_mm = 25.0;          // the lamp's emitting disc (a projector lens)
   double lamp_angular_radius_deg = 0.6;  // for lamps at infinity
   int supersampling = 4;                 // per axis, inside sphere silhouettes
+  // The lens's point-spread function, a Gaussian of this sigma in pixels (sphere_scene.cpp);
+  // 0 = none.  0.7 px: a good lens stopped down (diffraction at f/11 plus demosaicing).
+  double psf_sigma_px = 0.7;
 };
 
 struct LinearityConfig {

@@ -5,9 +5,12 @@
 // a tool triangulate near lamps.
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <numbers>
+#include <vector>
 
 #include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
 
 #include "sim/simulate.h"
 
@@ -138,6 +141,57 @@ json OutlineTruth(const SceneConfig& c, const Sphere& s) {
           {"major_angle_rad", std::atan2(-radial.y(), radial.x())}};
 }
 
+// The whole frame's expected electrons (3 per pixel), convolved with the lens's point-spread
+// function, a Gaussian of sigma psf_sigma_px (separable; truncated at 5 sigma, where it is
+// 4e-6 of its peak, renormalised; edges clamp).  The blur matters for the highlight: the
+// lamp's image in a chrome ball is about a pixel wide and hundreds of times brighter than
+// saturation, so without a PSF the saturated blob is the set of pixels the disc touches and
+// its centroid locks to the pixel grid (0.3 px, i.e. 0.7 degrees on a ball 100 px across).
+// A real lens spreads it into a round saturated core a few pixels wide whose centroid is the
+// lamp's image, as in real RTI captures.
+std::vector<double> BlurredSignal(const SceneConfig& c,
+                                  const std::function<void(int, double*)>& sharp) {
+  const int w = c.width, h = c.height;
+  const size_t row = 3 * static_cast<size_t>(w);
+  std::vector<double> img(row * static_cast<size_t>(h));
+  tbb::parallel_for(0, h, [&](int y) { sharp(y, img.data() + row * static_cast<size_t>(y)); });
+  const double sigma = c.sphere.psf_sigma_px;
+  if (!(sigma > 0.0)) return img;
+  const int radius = static_cast<int>(std::ceil(5.0 * sigma));
+  std::vector<double> k(static_cast<size_t>(2 * radius + 1));
+  double sum = 0.0;
+  for (int i = -radius; i <= radius; ++i) {
+    sum += k[static_cast<size_t>(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
+  }
+  for (double& v : k) v /= sum;
+  std::vector<double> tmp(img.size());
+  tbb::parallel_for(0, h, [&](int y) {  // along x
+    const double* in = img.data() + row * static_cast<size_t>(y);
+    double* out = tmp.data() + row * static_cast<size_t>(y);
+    for (int x = 0; x < w; ++x) {
+      for (int ch = 0; ch < 3; ++ch) {
+        double acc = 0.0;
+        for (int i = -radius; i <= radius; ++i) {
+          acc += k[static_cast<size_t>(i + radius)] * in[3 * std::clamp(x + i, 0, w - 1) + ch];
+        }
+        out[3 * x + ch] = acc;
+      }
+    }
+  });
+  tbb::parallel_for(0, h, [&](int y) {  // along y
+    double* out = img.data() + row * static_cast<size_t>(y);
+    for (size_t q = 0; q < row; ++q) {
+      double acc = 0.0;
+      for (int i = -radius; i <= radius; ++i) {
+        acc += k[static_cast<size_t>(i + radius)] *
+               tmp[row * static_cast<size_t>(std::clamp(y + i, 0, h - 1)) + q];
+      }
+      out[q] = acc;
+    }
+  });
+  return img;
+}
+
 }  // namespace
 
 Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
@@ -175,7 +229,7 @@ Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
                                (c.sphere.lamp_radius_mm * c.sphere.lamp_radius_mm)
                          : 1.0 / (alpha * alpha);
     SceneView view{c, lamp, spheres, radiance, std::cos(alpha)};
-    auto signal = [&](int y, double* e) {
+    auto sharp = [&](int y, double* e) {
       for (int x = 0; x < c.width; ++x) {
         const Eigen::Vector3d p = PixelToCanvasMm(x, y, c.width, c.height, pitch);
         bool near_sphere = false;
@@ -206,6 +260,11 @@ Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
         const double s = sim.exposure_e * intensity * sum / (n * n);
         for (int i = 0; i < 3; ++i) e[3 * x + i] = s * white[i];
       }
+    };
+    const std::vector<double> blurred = BlurredSignal(c, sharp);
+    auto signal = [&](int y, double* e) {
+      const size_t row = 3 * static_cast<size_t>(c.width);
+      std::copy_n(blurred.begin() + static_cast<long>(row * static_cast<size_t>(y)), row, e);
     };
     imaging::Frame f;
     f.lamp = lamp;

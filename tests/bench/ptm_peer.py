@@ -121,7 +121,7 @@ def main():
             "de00_worst_image": float(np.max(de))}
     if a.predicted:
         pdir = pathlib.Path(a.predicted)
-        psnr, de, missing = [], [], []
+        psnr, de, missing, means_p, means_t = [], [], [], [], []
         for i in held:
             stem = pathlib.Path(names[i]).stem
             p = pdir / (stem + ".ppm")
@@ -134,6 +134,8 @@ def main():
                       file=sys.stderr)
                 missing.append(names[i])
                 continue
+            means_p.append(pc.reshape(-1, 3).mean(0))
+            means_t.append(codes[i].reshape(-1, 3).mean(0))
             s = score(np.round(pc), codes[i], colour)
             psnr.append(s[0])
             de.append(s[1])
@@ -141,7 +143,14 @@ def main():
             out["methods"]["impasto predict"] = {
                 "psnr_mean_dB": float(np.mean(psnr)), "psnr_min_dB": float(np.min(psnr)),
                 "de00_mean": float(np.mean(de)), "de00_worst_image": float(np.max(de)),
-                "scored": len(psnr), "missing": missing}
+                "scored": len(psnr), "missing": missing,
+                # Diagnostics for the report: overall brightness and colour of the
+                # predictions against the captures (mean 8-bit code; spread of the R, G, B
+                # means — 0 means grey frames).
+                "mean_code_predicted": float(np.mean(means_p)),
+                "mean_code_captured": float(np.mean(means_t)),
+                "rgb_spread_predicted": float(np.mean(np.ptp(np.array(means_p), axis=1))),
+                "rgb_spread_captured": float(np.mean(np.ptp(np.array(means_t), axis=1)))}
         else:
             out["predict_error"] = f"no predicted image matched the held-out lights in {pdir}"
     tmp = pathlib.Path(a.json + ".tmp")

@@ -168,12 +168,19 @@ def run(env, case):
         if ours and ptm:
             loses = ours["psnr_mean_dB"] < ptm["psnr_mean_dB"] or ours["de00_mean"] > \
                 ptm["de00_mean"]
+            diag = (f"; predictions average code {ours.get('mean_code_predicted', 0):.0f} vs "
+                    f"{ours.get('mean_code_captured', 0):.0f} captured, R/G/B spread "
+                    f"{ours.get('rgb_spread_predicted', 0):.1f} vs "
+                    f"{ours.get('rgb_spread_captured', 0):.1f} codes")
             case.say(f"  {item}: impasto predict {ours['psnr_mean_dB']:.1f} dB / ΔE00 "
                      f"{ours['de00_mean']:.2f} vs PTM {ptm['psnr_mean_dB']:.1f} dB / ΔE00 "
-                     f"{ptm['de00_mean']:.2f}" + (" — the project LOSES here: a 5-number "
-                     "physical model (normal, 3 coefficients + one global lobe) cannot follow "
-                     "per-pixel effects (cast shadows, interreflection, JPEG tone curve) that "
-                     "a 6-coefficient-per-channel fit absorbs." if loses else " — ours wins."))
+                     f"{ptm['de00_mean']:.2f}" + diag + (
+                         " — the project LOSES here. A 5-number physical model cannot absorb "
+                         "per-pixel effects (cast shadows, interreflection, the JPEG tone "
+                         "curve) the way 6 coefficients per channel do; a gap this large "
+                         "(see brightness/colour above) also points at the prediction path "
+                         "for sRGB stacks without spectral data." if loses else
+                         " — ours wins."))
         case.flush()
 
 
