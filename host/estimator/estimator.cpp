@@ -96,6 +96,13 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
                                  static_cast<float>(basis.functions[1][i]),
                                  static_cast<float>(basis.functions[2][i]));
   }
+  if (!refl.check_rows.empty()) {
+    refl.check_row_max = refl.check_row_min = refl.check_rows.front();
+    for (const auto& row : refl.check_rows) {
+      refl.check_row_max = refl.check_row_max.cwiseMax(row);
+      refl.check_row_min = refl.check_row_min.cwiseMin(row);
+    }
+  }
   refl.model = &model;
   refl.bounded = &BoundedSolve;
   report.AddTiming("model_ms", MsSince(t_model));

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <ctime>
 #include <fstream>
 #include <string>
 
@@ -103,6 +104,12 @@ double StackBytes(const Stack& s) {
   return b;
 }
 
+double ProcessCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 double PeakRssBytes() {
   std::ifstream f("/proc/self/status");
   std::string line;
@@ -120,20 +127,29 @@ void BM_PhotometricPass(benchmark::State& state) {
   opt.fit_specular = false;
   opt.threads = static_cast<int>(state.range(2));
   double pass_ms = 0.0;
+  double cpu_s = 0.0;
+  double bounded_fraction = 0.0;
   for (auto _ : state) {
+    // Process CPU time around the whole Estimate (pass + model set-up): on a loaded shared
+    // machine wall time says little, CPU-seconds per megapixel is what the pass costs.
+    const double cpu0 = ProcessCpuSeconds();
     auto r = impasto::estimator::Estimate(stack, opt);
+    cpu_s += ProcessCpuSeconds() - cpu0;
     if (!r.ok()) {
       state.SkipWithError(r.error().ToString().c_str());
       return;
     }
     const auto j = nlohmann::json::parse(r->report_json);
     pass_ms = j["timings_ms"]["photometric_pass_ms"].get<double>();
+    bounded_fraction = j["counts"]["bounded_reflectance"].get<double>() / (static_cast<double>(w) * h);
     state.SetIterationTime(pass_ms / 1000.0);
     benchmark::DoNotOptimize(r->archive.normal_x.data());
   }
   const double mp = static_cast<double>(w) * h / 1e6;
   state.counters["MP"] = mp;
   state.counters["MP_per_s"] = benchmark::Counter(mp * state.iterations(), benchmark::Counter::kIsRate);
+  state.counters["MP_per_cpu_s"] = mp * static_cast<double>(state.iterations()) / cpu_s;
+  state.counters["bounded_frac"] = bounded_fraction;
   state.counters["stack_GB"] = StackBytes(stack) / 1e9;
   state.counters["peak_over_stack"] = PeakRssBytes() / StackBytes(stack);
 }

@@ -106,6 +106,11 @@ struct ReflectanceStep {
   std::vector<Eigen::Vector3f> check_rows;          // basis values at every sampled wavelength
   float check_lo = -std::numeric_limits<float>::infinity();
   float check_hi = std::numeric_limits<float>::infinity();
+  // Per basis function k, the max and min of check_rows[·](k): Ŝ(λ) ≤ Σ_k max(σ_k·max_k,
+  // σ_k·min_k) bounds every row at once, so most pixels skip the per-row check.  Infinite
+  // (the default) disables the shortcut.
+  Eigen::Vector3f check_row_max = Eigen::Vector3f::Constant(std::numeric_limits<float>::infinity());
+  Eigen::Vector3f check_row_min = Eigen::Vector3f::Constant(-std::numeric_limits<float>::infinity());
   const void* model = nullptr;                      // ReflectanceModel*, or null (no bounds)
   Eigen::Vector3d (*bounded)(const void* model, const Eigen::Vector3d& rho) = nullptr;
 };

@@ -186,6 +186,32 @@ TEST(Photometric, NoWhiteBoardDividesByLampIntensity) {
   EXPECT_LT(CompareNormals(run->archive, truth).mean_deg, 0.05);
 }
 
+TEST(Photometric, NoWhiteBoardPutsRhoPrimeInFullScaleUnits) {
+  // Without a board, I′ = (I − D) / (rgb_intensity · (white_level − black_level)), so a
+  // Lambertian pixel of camera-RGB albedo a exposed at E codes has ρ′_c = a_c · E / range
+  // (closed form).  Tolerance 0.5 %: 16-bit quantisation of ≥ 2000-code samples is < 0.03 %,
+  // the rest is float round-off; raw codes (the old behaviour) would be off by 65279×.
+  SynthOptions o;
+  o.with_white = false;
+  o.black_level = 256.0;
+  o.exposure_codes = 40000.0;
+  auto stack = RenderStack(o, nullptr);
+  auto run = RunPass(stack, EstimatorOptions{});
+  ASSERT_TRUE(run.ok());
+  const double scale = o.exposure_codes / (o.white_level - o.black_level);
+  int checked = 0;
+  for (int y = 0; y < o.height; ++y)
+    for (int x = 0; x < o.width; ++x) {
+      if (run->archive.confidence.at(x, y) <= 0.0f) continue;
+      for (int c = 0; c < 3; ++c) {
+        EXPECT_NEAR(run->rho.at(x, y, c), o.albedo(c) * scale, 5e-3 * o.albedo(c) * scale)
+            << "pixel " << x << "," << y << " channel " << c;
+      }
+      ++checked;
+    }
+  EXPECT_GT(checked, o.width * o.height / 2);
+}
+
 TEST(Photometric, RefinementWithTheTrueLobeKeepsHighlightPixelsAccurate) {
   // Explaining the highlight with the true lobe (eq. 10) instead of dropping it must not make
   // those pixels worse: mean error after ≤ before + 0.05° (noise-free, 16-bit quantisation).

@@ -101,7 +101,16 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
     count += drop ? 0 : 1;
   }
   uint32_t mask = MaskOf(kept, lights);
-  float b[3];
+  float b[3] = {0.0f, 0.0f, 0.0f};
+  // The steps below often refit an unchanged kept set: with a cached solver the mask names
+  // the set, so the last fit is reused (the same arithmetic, done once).
+  const bool mask_names_set = lights <= kMaxCachedLights;
+  uint32_t fitted_mask = ~0u;
+  auto fit = [&](const SubsetSolve& sol) {
+    if (mask_names_set && fitted_mask == mask) return;
+    Fit(sol, ps.g, lights, b);
+    fitted_mask = mask;
+  };
 
   // Improvement: a minimum kept count and a √cond bound; the least outlying dropped samples
   // come back until both hold (METHOD.md: the w1 rule leaves ill-conditioned subsets).
@@ -111,7 +120,7 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
       const SubsetSolve& sol = solver.Get(mask, kept);
       if (count >= target && sol.solvable && sol.sqrt_cond <= p.max_sqrt_cond) break;
       const bool have_fit = sol.solvable;
-      if (have_fit) Fit(sol, ps.g, lights, b);
+      if (have_fit) fit(sol);
       int best = -1;
       float best_e = 0.0f;
       for (int j = 0; j < lights; ++j) {
@@ -139,22 +148,23 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
     const SubsetSolve& sol = solver.Get(mask, kept);
     const int floor_count = p.enforce_min_kept ? std::max(3, std::min(p.min_kept, usable)) : 3;
     if (sol.solvable) {
-      Fit(sol, ps.g, lights, b);
+      fit(sol);
       const float albedo = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
       int best = -1;
       float best_cos = p.specular_cone_cos;
       for (int j = 0; j < lights && albedo > 0.0f; ++j) {
         if (!kept[j]) continue;
         const Eigen::Vector3f& l = dirs[static_cast<size_t>(j)];
+        const float omh = 1.0f - sol.hat[static_cast<size_t>(j)];
+        // Brighter than predicted by more than quantisation: a clean Lambertian pixel keeps
+        // all its samples (its q_j are all inside the cone).  Tested first: it is cheap and
+        // rarely true, so the half vector's square root and division are rarely needed.
+        if (!(omh >= kMinOneMinusHat && (ps.g[j] - Dot(b, l)) / omh > kConeMinFraction * albedo)) continue;
         Eigen::Vector3f q(l.x(), l.y(), l.z() + 1.0f);
         const float qn = q.norm();
         if (!(qn > 1e-6f)) continue;
         const float c = (b[0] * q.x() + b[1] * q.y() + b[2] * q.z()) / (albedo * qn);
-        const float omh = 1.0f - sol.hat[static_cast<size_t>(j)];
-        // Brighter than predicted by more than quantisation: a clean Lambertian pixel keeps
-        // all its samples (its q_j are all inside the cone).
-        if (c > best_cos && omh >= kMinOneMinusHat &&
-            (ps.g[j] - Dot(b, l)) / omh > kConeMinFraction * albedo) {
+        if (c > best_cos) {
           best = j;
           best_cos = c;
         }
@@ -184,7 +194,7 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
     for (int it = 0; it < p.max_rejections && count > floor_count; ++it) {
       const SubsetSolve& sol = solver.Get(mask, kept);
       if (!sol.solvable) break;
-      Fit(sol, ps.g, lights, b);
+      fit(sol);
       const float albedo = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
       if (!(albedo > 0.0f)) break;
       // Scores are in units of their threshold: brighter-than-predicted samples (highlights)
@@ -236,7 +246,7 @@ void SolvePixel(const SelectionParams& p, const std::vector<Eigen::Vector3f>& di
     r.flags |= kFlagInvalid;
     return;
   }
-  Fit(sol, ps.g, lights, b);
+  fit(sol);
   const float albedo = std::sqrt(b[0] * b[0] + b[1] * b[1] + b[2] * b[2]);
   if (!(albedo > 1e-6f) || !std::isfinite(albedo) || b[2] / albedo < kMinNormalZ) {
     r.flags |= kFlagInvalid;
@@ -295,12 +305,20 @@ void SolveReflectance(const SelectionParams& p, const std::vector<Eigen::Vector3
   bool out_of_bounds = !sigma.allFinite();
   const float lo = refl.check_lo + kBoundCheckMargin;
   const float hi = refl.check_hi - kBoundCheckMargin;
-  for (const auto& row : refl.check_rows) {
-    const float s = row.dot(sigma);
-    if (s < lo || s > hi) {
-      out_of_bounds = true;
-      break;
-    }
+  // Envelope first: Σ_k of the extreme of σ_k·S_k(λ) over λ bounds Ŝ(λ) at every λ; when
+  // that is inside, no row can be outside (NaN from an infinite envelope fails the test).
+  float upper = 0.0f;
+  float lower = 0.0f;
+  for (int k = 0; k < 3; ++k) {
+    const float a = sigma[k] * refl.check_row_max[k];
+    const float c = sigma[k] * refl.check_row_min[k];
+    upper += std::max(a, c);
+    lower += std::min(a, c);
+  }
+  const bool inside_envelope = upper <= hi && lower >= lo;
+  for (size_t i = 0; !inside_envelope && !out_of_bounds && i < refl.check_rows.size(); ++i) {
+    const float s = refl.check_rows[i].dot(sigma);
+    if (s < lo || s > hi) out_of_bounds = true;
   }
   if (out_of_bounds && refl.bounded) {
     sigma = refl.bounded(refl.model, rho.cast<double>()).cast<float>();
@@ -326,6 +344,8 @@ bool ExtractHighlight(const std::vector<Eigen::Vector3f>& dirs, int lights, cons
     // A clipped sample's true ρ′ is unknown and at least what was read, so it may be the real
     // j* even when another light reads higher: the pixel's highlight is censored, and keeping
     // it (with the wrong light, or a truncated value) would bias the lobe low near its peak.
+    // (Measured on the simulated 1000×800 painting: skipping only a clipped j*, the old rule,
+    // moves γ by −0.7 % and β by +0.9 %; small because j* is nearly always the clipped light.)
     clipped = clipped || ps.saturated[j];
     const float v = ps.mean[j] / c;
     if (best < 0 || v > best_v) {
@@ -343,8 +363,9 @@ bool ExtractHighlight(const std::vector<Eigen::Vector3f>& dirs, int lights, cons
   // `floor` only drops samples that are negative beyond it (ρ′ well under the diffuse
   // prediction: a shadow or a wrong normal, not a highlight).  Faint positive samples must
   // stay: the fit's reliability test is the MEDIAN of each φ bin (ResampleEvenly), and
-  // dropping the faint majority here left only the noise peaks in the far tail, which made
-  // every tail bin look reliable and widened γ ~4× on the simulated painting.
+  // dropping the faint majority here leaves only the noise peaks of far-tail bins, so they
+  // pass that test (with smoothed normals this widened γ 0.065 → 0.095 rad on the simulated
+  // 1000×800 painting; with unsmoothed ones it changes γ, β by < 0.1 %).
   if (rho_s.mean() < -static_cast<double>(floor)) return false;
   out.light = best;
   out.rho_s = rho_s;

@@ -40,8 +40,9 @@ struct SpecularFitOptions {
   double max_tilt_deg = 50.0;         // §5.2: drop pixels whose normal tilts more than 50°
   // 2-D smoothing of the normal field (OpenCV) before φ (§5.2).  Off by default: the paper
   // smoothed noisy normals, but the highlights sit on stroke ridges and walls a pixel or two
-  // wide, and a blur of σ = 1.5 px turns their normals by more than the lobe's width, which
-  // on the simulated painting broadened γ ~4× (docs/estimator.md, "Specular lobe").
+  // wide, and a blur of σ = 1.5 px turns their normals by more than the lobe's width: on the
+  // simulated 1000×800 painting (realistic noise) it took β from 37.6 to 23.8 (truth 40), and
+  // together with centre-of-canvas lamp directions and the candidate floor, γ 0.295, β 6.8.
   double smoothing_sigma_px = 0.0;
   int phi_bins = 64;                  // resampling to even density along φ
   int min_samples = 50;               // fewer reliable samples: decline, "no specular lobe"

@@ -1,17 +1,17 @@
 // Regression test for the varnish lobe on the simulator's painting (estimator issue: "γ within
 // 5 % and β within 10 % of truth on the default virtual painting").  The fit used to return
-// γ ≈ 0.29 rad, β ≈ 7 against the truth 0.07 rad, 40 — on synthetic samples made with
-// render/reflection.h it was exact — because of three faults between the stack and the fit:
-//   1. ExtractHighlight dropped candidates with ‖ρ_S‖/√3 < 0.01, so the φ bins of the far tail
-//      held only their noise peaks, their medians passed the reliability test and the
-//      even-density weighting let ~30 tail bins outvote the few bins of the lobe;
-//   2. φ was computed with the lamp directions at the canvas centre, while the booth's lamps
-//      are 1 m away: up to ~7° off at the corners of a 200 × 160 mm painting;
-//   3. the normals were blurred (σ = 1.5 px) before φ, which turns the stroke ridges and walls
-//      that carry the highlights by more than the lobe's width.
-// Clipped highlights (β = 40 clips most ridges facing a lamp) are excluded as censored.
-// Here a 400 × 300 painting (80 × 60 mm at 0.2 mm) is simulated in-process with realistic
-// sensor noise and reconstructed with the default options.
+// γ ≈ 0.295 rad, β ≈ 6.8 against the truth 0.07 rad, 40 — on synthetic samples made with
+// render/reflection.h it was exact.  Measured on the default 1000×800 painting (seed 1,
+// realistic noise), each fault put back alone into the fixed estimator:
+//   1. normals blurred (σ = 1.5 px) before φ, which turns the stroke ridges and walls that
+//      carry the highlights by more than the lobe's width: γ 0.0651, β 23.8;
+//   2. φ from the lamp directions at the canvas centre, while the booth's lamps are 1 m away
+//      (up to ~7° off at the corners of a 200 × 160 mm painting): γ 0.0778, β 27.4;
+//   3. ExtractHighlight dropping candidates with ‖ρ_S‖/√3 < 0.01, so far-tail φ bins held
+//      only their noise peaks and passed the median test: no effect alone, γ 0.0953 with 1.
+// Fixed: γ 0.0702 (+0.3 %), β 37.6 (−6.0 %).  Here a 400 × 300 painting (80 × 60 mm at
+// 0.2 mm) is simulated in-process with realistic sensor noise and reconstructed with the
+// default options.
 #include <cmath>
 #include <cstdio>
 
@@ -45,12 +45,14 @@ TEST(SpecularSim, DefaultPaintingRecoversGammaAndBetaOfTheVarnish) {
   const double beta_err = lobe.beta / config.beta - 1.0;
   std::printf("gamma %.5f rad (%+.1f %%), beta %.3f (%+.1f %%)\n", lobe.gamma_rad,
               100.0 * gamma_err, lobe.beta, 100.0 * beta_err);
-  // Tolerances: measured on this stack γ +4.1 %, β −11.6 % (the residual bias comes from
-  // the estimated normals' own error, ~0.6° mean, which spreads a 4° lobe, and from the
-  // censoring of clipped peaks).  The bounds leave room for that bias and catch each of the
-  // three faults above, each of which alone moved γ or β by more than 25 %.
+  // Tolerances: measured on this small stack γ +4.1 %, β −11.6 % (the residual bias comes
+  // from the estimated normals' own error, ~0.6° mean, which spreads a 4° lobe, and from
+  // clipped peaks being censored; fewer lobe pixels than at 1000×800).  The bounds leave room
+  // for that and catch faults 1 and 2 above: on this stack fault 1 alone makes the fit
+  // decline ("γ undetermined", 0.21 ± 0.07 rad), fault 2 alone gives γ +8.9 %, β −19.9 %.
+  // The run is deterministic (fixed seed), so the 3.4 % margin on β is not a flake margin.
   EXPECT_NEAR(gamma_err, 0.0, 0.10);
-  EXPECT_NEAR(beta_err, 0.0, 0.20);
+  EXPECT_NEAR(beta_err, 0.0, 0.15);
   EXPECT_NEAR(lobe.refractive_index, config.refractive_index, 1e-12);  // n is fixed (§5.2)
 }
 
