@@ -10,6 +10,8 @@
 #include "estimator/light_solver.h"
 #include "estimator/photometric.h"
 #include "estimator/refine.h"
+#include "estimator/reflectance.h"
+#include "estimator/selection.h"
 
 namespace impasto::estimator {
 namespace {
@@ -210,6 +212,62 @@ TEST(Photometric, NoWhiteBoardPutsRhoPrimeInFullScaleUnits) {
       ++checked;
     }
   EXPECT_GT(checked, o.width * o.height / 2);
+}
+
+TEST(Photometric, BoundedSolveOnlyWhenOutsideTheModelsOwnBounds) {
+  // Regression: the pass pre-checked Ŝ against [−0.02, 1.02] while Solve bounds at
+  // [−0.15, 1.15], so pixels in between went through Solve only to get M ρ′ back.  A σ with
+  // Ŝ in that band must skip the bounded solve (σ = Mρ′ within 1e-4, float round-off); a ρ′
+  // far above white must take it (σ = Solve(ρ′) within 1e-4).
+  auto cam = spectral::LoadCamera(spectral::kDefaultCamera);
+  auto ill = spectral::LoadIlluminant("A");
+  auto basis = DefaultBasis();
+  if (!cam.ok() || !ill.ok() || !basis.ok()) GTEST_SKIP() << "spectral tables not available";
+  auto model = ReflectanceModel::Create(*cam, *ill, *basis);
+  ASSERT_TRUE(model.ok());
+  ReflectanceStep refl;
+  refl.solve = model->SolveMatrix().cast<float>();
+  refl.h = model->H().cast<float>();
+  refl.check_lo = static_cast<float>(-model->bound_tolerance());
+  refl.check_hi = static_cast<float>(model->max_reflectance() + model->bound_tolerance());
+  Eigen::Matrix<double, spectral::kNumSamples, 3> b;
+  for (int i = 0; i < spectral::kNumSamples; ++i) {
+    for (int k = 0; k < 3; ++k) b(i, k) = basis->functions[static_cast<size_t>(k)][i];
+    refl.check_rows.emplace_back(b.row(i).transpose().cast<float>());
+  }
+  refl.model = &*model;
+  refl.bounded = [](const void* m, const Eigen::Vector3d& rho) {
+    return static_cast<const ReflectanceModel*>(m)->Solve(rho);
+  };
+  // Grey plus the third component until Ŝ dips to −0.08 (inside Solve's bounds only).
+  const Eigen::Vector3d grey = model->SolveMatrix() * Eigen::Vector3d::Constant(0.5);
+  double lo_k = 0.0, hi_k = 100.0;
+  for (int it = 0; it < 60; ++it) {
+    const double k = 0.5 * (lo_k + hi_k);
+    const Eigen::VectorXd sk = b * (grey + k * Eigen::Vector3d::UnitZ());
+    (sk.minCoeff() >= -0.08 && sk.maxCoeff() <= 1.08 ? lo_k : hi_k) = k;
+  }
+  const Eigen::Vector3d sigma_band = grey + lo_k * Eigen::Vector3d::UnitZ();
+  const Eigen::VectorXd s_band = b * sigma_band;
+  ASSERT_TRUE(s_band.minCoeff() < -0.02 || s_band.maxCoeff() > 1.02) << "test colour not in the band";
+  auto solve = [&](const Eigen::Vector3d& rho) {
+    PixelSamples ps{};
+    PixelResult r;
+    r.valid = true;
+    r.kept = 1;
+    r.kept_flags[0] = 1;
+    for (int c = 0; c < 3; ++c) ps.f[0][c] = static_cast<float>(rho(c));
+    SolveReflectance(SelectionParams{}, {Eigen::Vector3f::UnitZ()}, 1, refl, ps, r);
+    return r;
+  };
+  const PixelResult in_band = solve(model->H() * sigma_band);
+  EXPECT_FALSE(in_band.bounded);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(in_band.sigma[k], sigma_band(k), 1e-4);
+  const Eigen::Vector3d bright = Eigen::Vector3d::Constant(1.6);
+  const PixelResult out = solve(bright);
+  EXPECT_TRUE(out.bounded);
+  const Eigen::Vector3d expect = model->Solve(bright);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(out.sigma[k], expect(k), 1e-4);
 }
 
 TEST(Photometric, RefinementWithTheTrueLobeKeepsHighlightPixelsAccurate) {
