@@ -26,8 +26,7 @@ struct PredictArgs {
 
 Status RunPredict(const PredictArgs& a) {
   IMPASTO_ASSIGN_OR_RETURN(const std::vector<int> fit, imaging::ParseLightList(a.fit));
-  IMPASTO_ASSIGN_OR_RETURN(const imaging::Stack read, imaging::ReadStack(a.stack));
-  const imaging::Stack all = render::ScaleForEstimation(read);
+  IMPASTO_ASSIGN_OR_RETURN(const imaging::Stack all, imaging::ReadStack(a.stack));
   const std::set<int> fit_set(fit.begin(), fit.end());
   if (fit_set.size() >= all.frames.size()) {
     return MakeError(ErrorCode::kInvalidArgument,

@@ -31,16 +31,6 @@ View StackView(const imaging::Stack& stack, double width_mm, double height_mm) {
 
 }  // namespace
 
-imaging::Stack ScaleForEstimation(imaging::Stack stack) {
-  if (!stack.white.empty()) return stack;
-  const double range = stack.white_level - stack.black_level;
-  if (!(range > 0.0)) return stack;
-  for (auto& f : stack.frames) {
-    for (double& v : f.lamp.rgb_intensity) v *= range;
-  }
-  return stack;
-}
-
 Result<imaging::ImageU16> PredictFrame(const archive::Archive& archive,
                                        const imaging::Stack& stack, size_t index) {
   if (index >= stack.frames.size()) {
@@ -85,6 +75,10 @@ Result<imaging::ImageU16> PredictFrame(const archive::Archive& archive,
   const int channels = frame.image.channels();
   imaging::ImageU16 out(w, h, channels);
   const double top = std::min(65535.0, stack.white_level);
+  // Without white frames the estimator's flat-field divides codes by the lamp's
+  // rgb_intensity and by the sensor's range (estimator/flatfield.cpp), so ρ′ is a fraction
+  // of full scale; undo exactly that.
+  const double range = stack.white_level - stack.black_level;
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < w; ++x) {
       const Eigen::Vector3d p = canvas.PointAt((x + 0.5) / w, (y + 0.5) / h);
@@ -101,7 +95,8 @@ Result<imaging::ImageU16> PredictFrame(const archive::Archive& archive,
           const double board = stack.white[index].at(x, y, c) - dark;
           code = dark + rho_c / falloff * board / (stack.white_reflectance * std::max(l.z(), 1e-3));
         } else {
-          code = stack.black_level + rho_c * frame.lamp.rgb_intensity[static_cast<size_t>(rc)];
+          code = stack.black_level +
+                 rho_c * frame.lamp.rgb_intensity[static_cast<size_t>(rc)] * range;
         }
         out.at(x, y, c) = static_cast<uint16_t>(std::lround(std::clamp(code, 0.0, top)));
       }

@@ -5,7 +5,7 @@
 //
 // The inverse of the estimator's flat-field (estimator/flatfield.cpp, METHOD.md eqs 3, 6):
 //   with white frames:  code = D + ρ′ · (W − D) / (ρ_W · cos θ_W)
-//   without (RTI, DiLiGenT): code = black + ρ′ · rgb_intensity · (r_c / r)²
+//   without (RTI, DiLiGenT): code = black + ρ′ · rgb_intensity · (white_level − black_level)
 // where ρ′ is the render without the lamp's 1/r² (the board or the falloff carries it).
 #pragma once
 
@@ -18,13 +18,6 @@
 #include "imaging/stack.h"
 
 namespace impasto::render {
-
-// For stacks without white frames (RTI, DiLiGenT) the estimator divides codes by the lamp's
-// rgb_intensity only, so ρ′ would be in raw codes (thousands) and its bounded reflectance
-// solve would clip.  Scaling every rgb_intensity by (white_level − black_level) makes ρ′ a
-// fraction of full scale, as the white board does for booth stacks.  PredictFrame must then
-// be given the same scaled stack.  Stacks with white frames are returned unchanged.
-imaging::Stack ScaleForEstimation(imaging::Stack stack);
 
 // Linear code values (as Stack frames hold them) predicted for frame `index` of `stack`.
 // The camera and lamp SPD are the archive's own (what σ was estimated with); the view is

@@ -90,11 +90,7 @@ int RunDataset(const std::filesystem::path& dir, std::vector<int> fit) {
     std::printf("%s: %s\n", dir.string().c_str(), all_read.error().ToString().c_str());
     return 1;
   }
-  Result<imaging::Stack> all = ScaleForEstimation(*all_read);
-  if (!all.ok()) {
-    std::printf("%s: %s\n", dir.string().c_str(), all.error().ToString().c_str());
-    return 1;
-  }
+  Result<imaging::Stack>& all = all_read;
   if (fit.empty()) fit = BoothLikeSubset(*all);
   imaging::Stack sub = *all;
   sub.frames.clear();
