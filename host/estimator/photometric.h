@@ -91,7 +91,7 @@ struct PassOutputs {
   imaging::ImageF* specular_normals = nullptr;  // 3 channels
   int specular_stride = 1;
   std::vector<SpecularCandidate>* candidates = nullptr;
-  float candidate_floor = 0.01f;  // ‖ρ_S‖/√3 below this is not a highlight candidate
+  float candidate_floor = 0.01f;  // mean ρ_S below −floor is not a highlight candidate
 };
 
 // The reflectance step the pass applies: σ̂ = M ρ′ (eq. 8); when Ŝ(λ) = check_rows·σ leaves
