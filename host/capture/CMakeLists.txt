@@ -1,0 +1,24 @@
+# impasto_capture: the Camera interface (capture.h) and its backends — V4L2 and libcamera
+# behind IMPASTO_WITH_V4L2 / IMPASTO_WITH_LIBCAMERA, and the simulated stack-replay camera.
+# Only these sources see V4L2 or libcamera types.
+set(capture_private_deps "")
+if(IMPASTO_WITH_LIBCAMERA)
+  list(APPEND capture_private_deps PkgConfig::LIBCAMERA)
+endif()
+
+impasto_library(impasto_capture
+  SOURCES
+    pixel_convert.cpp
+    sim_camera.cpp
+    v4l2_camera.cpp
+    libcamera_camera.cpp
+  DEPS impasto_common impasto_imaging
+  PRIVATE_DEPS ${capture_private_deps} Threads::Threads)
+target_compile_definitions(impasto_capture PRIVATE
+  IMPASTO_WITH_V4L2=$<BOOL:${IMPASTO_WITH_V4L2}>
+  IMPASTO_WITH_LIBCAMERA=$<BOOL:${IMPASTO_WITH_LIBCAMERA}>)
+
+impasto_test(impasto_capture_test
+  SOURCES pixel_convert_test.cpp camera_test.cpp
+  DEPS impasto_capture
+  TIMEOUT 60)
