@@ -1,5 +1,6 @@
 // Writing and loading the calibration bundle (bundle.h describes the layout).
 #include "calib/bundle.h"
+#include "spectral/csv.h"
 
 #include <unistd.h>
 
@@ -25,16 +26,9 @@ using nlohmann::json;
 
 namespace {
 
-Result<std::string> Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) return MakeError(ErrorCode::kNotFound, "cannot open", p.string());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 Result<json> ReadJson(const fs::path& p) {
-  IMPASTO_ASSIGN_OR_RETURN(std::string text, Slurp(p));
+  IMPASTO_ASSIGN_OR_RETURN(std::string text, spectral::ReadFileBytes(p));
   json j = json::parse(text, nullptr, false);
   if (j.is_discarded()) return MakeError(ErrorCode::kParse, "not valid JSON", p.string());
   return j;
@@ -108,7 +102,7 @@ static Result<WrittenBundle> WriteBundleImpl(const BundleInputs& in, const fs::p
     return OkStatus();
   };
   auto copy = [&](const fs::path& from, const std::string& name) -> Status {
-    IMPASTO_ASSIGN_OR_RETURN(std::string bytes, Slurp(from));
+    IMPASTO_ASSIGN_OR_RETURN(std::string bytes, spectral::ReadFileBytes(from));
     return put(name, bytes);
   };
   IMPASTO_RETURN_IF_ERROR(copy(in.lights_json, "lights.json"));
@@ -238,7 +232,7 @@ static Result<Bundle> LoadBundleImpl(const fs::path& path) {
   }
   const json files = m.value("files", json::object());
   for (const auto& [name, sum] : files.items()) {
-    IMPASTO_ASSIGN_OR_RETURN(std::string bytes, Slurp(dir / name));
+    IMPASTO_ASSIGN_OR_RETURN(std::string bytes, spectral::ReadFileBytes(dir / name));
     if (spectral::Sha256Hex(bytes) != sum.get<std::string>()) {
       return MakeError(ErrorCode::kParse, "checksum differs from the manifest: the file changed "
                        "after the bundle was made", (dir / name).string());

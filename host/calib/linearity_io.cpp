@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calib/linearity.h"
+#include "spectral/csv.h"
 #include "common/atomic_file.h"
 #include "imaging/image_io.h"
 #include "imaging/stack_io.h"
@@ -24,13 +25,6 @@ bool IsImage(const fs::path& p) {
   return e == ".png" || e == ".tif" || e == ".tiff" || e == ".PNG" || e == ".TIF" || e == ".TIFF";
 }
 
-Result<std::string> Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  if (!in) return MakeError(ErrorCode::kNotFound, "cannot open", p.string());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 }  // namespace
 
@@ -42,7 +36,7 @@ Result<ExposureSeries> ReadExposureSeries(const fs::path& dir) {
     // in exposure order; the exposures (capture settings, which a camera would put in EXIF)
     // are in truth/truth.json as relative_exposure, in the same order.
     const fs::path truth = dir / "truth" / "truth.json";
-    IMPASTO_ASSIGN_OR_RETURN(std::string text, Slurp(truth));
+    IMPASTO_ASSIGN_OR_RETURN(std::string text, spectral::ReadFileBytes(truth));
     json t = json::parse(text, nullptr, false);
     if (t.is_discarded() || !t.contains("scene_truth") || !t["scene_truth"].contains("exposures") ||
         !t["scene_truth"]["exposures"].is_array()) {
@@ -71,7 +65,7 @@ Result<ExposureSeries> ReadExposureSeries(const fs::path& dir) {
   std::vector<std::pair<std::string, double>> list;  // file, exposure_ms
   const fs::path csv = dir / "series.csv";
   if (fs::exists(csv, ec)) {
-    IMPASTO_ASSIGN_OR_RETURN(std::string text, Slurp(csv));
+    IMPASTO_ASSIGN_OR_RETURN(std::string text, spectral::ReadFileBytes(csv));
     std::istringstream in(text);
     std::string line;
     int line_no = 0;
@@ -158,7 +152,7 @@ Status WriteLinearityJson(const LinearityResult& r, const fs::path& path) {
 }
 
 static Result<LinearityResult> ReadLinearityJsonImpl(const fs::path& path) {
-  IMPASTO_ASSIGN_OR_RETURN(std::string text, Slurp(path));
+  IMPASTO_ASSIGN_OR_RETURN(std::string text, spectral::ReadFileBytes(path));
   json j = json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object() || j.value("format", "") != "impasto-linearity") {
     return MakeError(ErrorCode::kParse, "not an impasto linearity file", path.string());

@@ -11,6 +11,7 @@
 
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <deque>
@@ -225,8 +226,11 @@ class LibcameraCamera final : public Camera {
     std::span<const uint8_t> bytes(it->second.data, it->second.length);
     const int w = static_cast<int>(sc.size.width);
     const int h = static_cast<int>(sc.size.height);
-    if (sc.pixelFormat == lc::formats::YUYV) return YuyvToRgb16(bytes, w, h, sc.stride);
-    return Rgb24ToRgb16(bytes, w, h, sc.stride, sc.pixelFormat == lc::formats::RGB888);
+    // Some pipeline handlers leave stride 0 for packed formats: fall back to the tight row.
+    const bool yuyv = sc.pixelFormat == lc::formats::YUYV;
+    const size_t stride = std::max<size_t>(sc.stride, static_cast<size_t>(w) * (yuyv ? 2 : 3));
+    if (yuyv) return YuyvToRgb16(bytes, w, h, stride);
+    return Rgb24ToRgb16(bytes, w, h, stride, sc.pixelFormat == lc::formats::RGB888);
   }
 
   std::string id_;

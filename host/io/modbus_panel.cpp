@@ -17,9 +17,12 @@
 #include <arpa/inet.h>
 #include <modbus/modbus.h>
 #include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <sys/select.h>
 #include <sys/socket.h>
 #include <unistd.h>
+
+#include <fcntl.h>
 
 #include <cerrno>
 #endif
@@ -40,6 +43,7 @@ struct ModbusPanel::Impl {
   modbus_t* ctx = nullptr;
   modbus_mapping_t* mapping = nullptr;
   int listen_fd = -1;
+  int wake_fds[2] = {-1, -1};  // Stop() writes to [1] so select() returns at once
 
   void Serve();
   bool ServeOne(int fd);
@@ -145,6 +149,12 @@ Status ModbusPanel::Start(const std::string& address, int port) {
     return MakeError(ErrorCode::kInternal, "cannot allocate the Modbus register map",
                      Where(address, port));
   }
+  if (pipe2(impl_->wake_fds, O_CLOEXEC | O_NONBLOCK) != 0) {
+    const int err = errno;
+    impl_->Release();
+    return MakeError(ErrorCode::kIo, std::string("cannot create the wake-up pipe: ") +
+                                         modbus_strerror(err), Where(address, port));
+  }
   impl_->bound_port = ntohs(bound.sin_port);
   impl_->stop = false;
   impl_->thread = std::thread([impl = impl_.get()] { impl->Serve(); });
@@ -154,6 +164,9 @@ Status ModbusPanel::Start(const std::string& address, int port) {
 void ModbusPanel::Stop() {
   if (!impl_->thread.joinable()) return;
   impl_->stop = true;
+  const uint8_t byte = 1;
+  // A full pipe already holds a wake-up, so a failed write needs no handling.
+  [[maybe_unused]] const ssize_t written = write(impl_->wake_fds[1], &byte, 1);
   impl_->thread.join();
   impl_->Release();
   impl_->bound_port = 0;
@@ -162,6 +175,10 @@ void ModbusPanel::Stop() {
 void ModbusPanel::Impl::Release() {
   if (listen_fd >= 0) close(listen_fd);
   listen_fd = -1;
+  for (int& fd : wake_fds) {
+    if (fd >= 0) close(fd);
+    fd = -1;
+  }
   if (mapping != nullptr) modbus_mapping_free(mapping);
   mapping = nullptr;
   if (ctx != nullptr) {
@@ -174,26 +191,32 @@ void ModbusPanel::Impl::Release() {
 
 void ModbusPanel::Impl::Serve() {
   constexpr size_t kMaxClients = 16;   // more panels than a booth has; bounds the fd set
-  constexpr long kPollInterval_us = 50000;  // how soon Stop() is noticed
+  // Stop() also wakes select() through the pipe; the interval is only a safety net.
+  constexpr long kPollInterval_us = 50000;
   std::vector<int> clients;
   while (!stop.load()) {
     fd_set readable;
     FD_ZERO(&readable);
     FD_SET(listen_fd, &readable);
-    int max_fd = listen_fd;
+    FD_SET(wake_fds[0], &readable);
+    int max_fd = listen_fd > wake_fds[0] ? listen_fd : wake_fds[0];
     for (int fd : clients) {
       FD_SET(fd, &readable);
       if (fd > max_fd) max_fd = fd;
     }
     timeval tv{0, kPollInterval_us};
     const int n = select(max_fd + 1, &readable, nullptr, nullptr, &tv);
-    if (n <= 0) continue;  // timeout, or EINTR: look at the stop flag again
+    if (n <= 0 || FD_ISSET(wake_fds[0], &readable)) continue;  // the loop test sees stop
     if (FD_ISSET(listen_fd, &readable)) {
       const int fd = accept(listen_fd, nullptr, nullptr);
       if (fd >= 0) {
         if (clients.size() >= kMaxClients || fd >= FD_SETSIZE) {
           close(fd);
         } else {
+          // Replies are one small send each; without this, Nagle plus the panel's delayed
+          // ACK can hold a reply back by ~40 ms.
+          const int one = 1;
+          setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
           clients.push_back(fd);
         }
       }

@@ -84,7 +84,9 @@ class ModbusPanel {
   // (mod 65536), so a panel can tell a live daemon from a hung one.  kOutOfRange when
   // current_lamp is below -1 or above 65533 (not representable in the lamp register).
   Status Publish(const PanelState& state);
-  // Requests written to the coils since the last call, oldest first.
+  // Requests written to the coils since the last call, oldest first.  A request is queued
+  // just after its Modbus reply is sent, so it can appear a moment after the panel saw the
+  // acknowledgement.
   std::vector<PanelCommand> PollCommands();
 
  private:

@@ -9,7 +9,11 @@
 #include "io/modbus_panel.h"
 
 #if IMPASTO_WITH_MODBUS
+#include <arpa/inet.h>
 #include <modbus/modbus.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 #endif
 
 namespace impasto::io {
@@ -26,6 +30,15 @@ TEST(ModbusPanelTest, PublishRejectsLampOutsideRegisterRange) {
   ASSERT_FALSE(s.ok());
   EXPECT_EQ(s.error().code, ErrorCode::kOutOfRange);
   EXPECT_EQ(s.error().where, "PanelState.current_lamp");
+}
+
+// protocol/modbus.md tabulates these codes; a reordering of ErrorCode must show up here.
+TEST(ModbusPanelTest, ErrorCodesMatchTheDocumentedTable) {
+  EXPECT_EQ(PanelErrorCode(ErrorCode::kInvalidArgument), 1);
+  EXPECT_EQ(PanelErrorCode(ErrorCode::kIo), 3);
+  EXPECT_EQ(PanelErrorCode(ErrorCode::kDevice), 8);
+  EXPECT_EQ(PanelErrorCode(ErrorCode::kTimeout), 10);
+  EXPECT_EQ(PanelErrorCode(ErrorCode::kInternal), 11);
 }
 
 TEST(ModbusPanelTest, RejectsAnAddressThatIsNotIpv4) {
@@ -59,6 +72,18 @@ class Client {
   modbus_t* ctx_;
   bool connected_ = false;
 };
+
+// Commands queued so far, waiting at most 2 s for the first one (a loose bound: the server
+// queues a request microseconds after replying to it).
+std::vector<PanelCommand> WaitForCommands(ModbusPanel& panel) {
+  std::vector<PanelCommand> commands;
+  const auto deadline = steady_clock::now() + milliseconds(2000);
+  while (commands.empty() && steady_clock::now() < deadline) {
+    commands = panel.PollCommands();
+    if (commands.empty()) std::this_thread::sleep_for(milliseconds(1));
+  }
+  return commands;
+}
 
 TEST(ModbusPanelTest, LoopbackClientReadsPublishedRegistersAndStartCoilReachesPoll) {
   ModbusPanel panel;
@@ -108,14 +133,8 @@ TEST(ModbusPanelTest, LoopbackClientReadsPublishedRegistersAndStartCoilReachesPo
 
   EXPECT_TRUE(panel.PollCommands().empty());
   ASSERT_EQ(modbus_write_bit(client.ctx(), kCoilStartRequest, 1), 1) << modbus_strerror(errno);
-  // The reply is sent after the command is queued, so it is visible already; the loop only
-  // guards against a scheduler hiccup, bounded at 2 s.
-  std::vector<PanelCommand> commands;
-  const auto deadline = steady_clock::now() + milliseconds(2000);
-  while (commands.empty() && steady_clock::now() < deadline) {
-    commands = panel.PollCommands();
-    if (commands.empty()) std::this_thread::sleep_for(milliseconds(5));
-  }
+  // The server queues the request just after sending its reply, so poll, bounded at 2 s.
+  std::vector<PanelCommand> commands = WaitForCommands(panel);
   EXPECT_EQ(commands, std::vector<PanelCommand>{PanelCommand::kStart});
   EXPECT_TRUE(panel.PollCommands().empty());  // taken once
 
@@ -127,7 +146,53 @@ TEST(ModbusPanelTest, LoopbackClientReadsPublishedRegistersAndStartCoilReachesPo
   // Writing 0 requests nothing; the stop coil queues kStop.
   ASSERT_EQ(modbus_write_bit(client.ctx(), kCoilStartRequest, 0), 1);
   ASSERT_EQ(modbus_write_bit(client.ctx(), kCoilStopRequest, 1), 1);
-  EXPECT_EQ(panel.PollCommands(), std::vector<PanelCommand>{PanelCommand::kStop});
+  EXPECT_EQ(WaitForCommands(panel), std::vector<PanelCommand>{PanelCommand::kStop});
+}
+
+TEST(ModbusPanelTest, HeartbeatWrapsModulo65536) {
+  ModbusPanel panel;
+  for (int i = 0; i < 65537; ++i) ASSERT_TRUE(panel.Publish(PanelState{}).ok());
+  ASSERT_TRUE(panel.Start("127.0.0.1", 0).ok());
+  Client client(panel.port());
+  ASSERT_TRUE(client.connected());
+  uint16_t heartbeat = 0xFFFF;
+  ASSERT_EQ(modbus_read_input_registers(client.ctx(), kRegHeartbeat, 1, &heartbeat), 1);
+  EXPECT_EQ(heartbeat, 1);  // 65537 mod 65536
+}
+
+TEST(ModbusPanelTest, StalledPanelBlocksNeitherPublishNorOtherPanels) {
+  ModbusPanel panel;
+  ASSERT_TRUE(panel.Start("127.0.0.1", 0).ok());
+  // A raw client that sends 3 bytes of a 7-byte MBAP header and then goes silent.
+  const int raw = socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(raw, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<uint16_t>(panel.port()));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(connect(raw, reinterpret_cast<sockaddr*>(&addr), sizeof(addr)), 0);
+  const uint8_t partial[3] = {0x00, 0x01, 0x00};
+  ASSERT_EQ(send(raw, partial, sizeof(partial), 0), 3);
+  std::this_thread::sleep_for(milliseconds(20));  // let the server start on it
+
+  // Publish only takes the snapshot lock, never held across network I/O, so 100 calls take
+  // microseconds while the server sits in its 200 ms byte timeout; 100 ms is a loose bound
+  // that still fails if Publish waited for the server.
+  const auto t0 = steady_clock::now();
+  PanelState state;
+  state.jobs_queued = 42;
+  for (int i = 0; i < 100; ++i) ASSERT_TRUE(panel.Publish(state).ok());
+  EXPECT_LT(steady_clock::now() - t0, milliseconds(100));
+
+  // Another panel is served once the 200 ms byte timeout drops the stalled one (its own
+  // response timeout is 1 s).
+  Client client(panel.port());
+  ASSERT_TRUE(client.connected());
+  uint16_t queued = 0;
+  ASSERT_EQ(modbus_read_input_registers(client.ctx(), kRegJobsQueued, 1, &queued), 1)
+      << modbus_strerror(errno);
+  EXPECT_EQ(queued, 42);
+  close(raw);
 }
 
 TEST(ModbusPanelTest, StopClosesTheServerAndAPortInUseIsNamed) {
@@ -145,8 +210,9 @@ TEST(ModbusPanelTest, StopClosesTheServerAndAPortInUseIsNamed) {
 
   const auto t0 = steady_clock::now();
   first.Stop();
-  // Stop() waits for one select() interval (50 ms) plus teardown; 1 s is a loose bound.
-  EXPECT_LT(steady_clock::now() - t0, milliseconds(1000));
+  // Stop() wakes the server through a pipe, so it takes microseconds; 40 ms is below the
+  // 50 ms select() interval, so a missing wake-up fails this.
+  EXPECT_LT(steady_clock::now() - t0, milliseconds(40));
   EXPECT_EQ(first.port(), 0);
   Client refused(port);
   EXPECT_FALSE(refused.connected());
