@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "archive/archive.h"
+#include "calib/bundle.h"
 #include "cli/command.h"
 #include "common/atomic_file.h"
 #include "estimator/estimator.h"
@@ -34,6 +35,7 @@ struct ReconstructFlags {
   bool refine_specular = false;
   std::string camera;
   std::string basis_set;
+  std::string calibration;
   int threads = 0;
 };
 
@@ -50,6 +52,21 @@ Status RunReconstruct(const ReconstructFlags& f) {
     IMPASTO_ASSIGN_OR_RETURN(ro.lights, imaging::ParseLightList(f.lights));
   }
   IMPASTO_ASSIGN_OR_RETURN(imaging::Stack stack, imaging::ReadStack(f.stack, ro));
+  // A calibration bundle (impasto calibrate bundle) replaces what the stack says about its
+  // lamps, white/dark frames, clipping level, camera and illuminant; the archive records
+  // which version was used.
+  std::string calibration_version;
+  if (!f.calibration.empty()) {
+    IMPASTO_ASSIGN_OR_RETURN(const calib::Bundle bundle, calib::LoadBundle(f.calibration));
+    IMPASTO_RETURN_IF_ERROR(calib::ApplyBundle(bundle, &stack));
+    calibration_version = bundle.version_id;
+    if (!bundle.basis_csv.empty()) {
+      std::fprintf(stderr,
+                   "impasto reconstruct: note: the bundle's basis %s is not used; the estimator "
+                   "builds its basis from --basis-set (default: the booth's sets)\n",
+                   bundle.basis_csv.string().c_str());
+    }
+  }
   estimator::EstimatorOptions opt;
   IMPASTO_ASSIGN_OR_RETURN(opt.selection, ParseMethod(f.method));
   opt.fit_specular = !f.no_specular;
@@ -59,6 +76,7 @@ Status RunReconstruct(const ReconstructFlags& f) {
   opt.basis_set = f.basis_set;
   opt.threads = f.threads;
   IMPASTO_ASSIGN_OR_RETURN(estimator::EstimateResult result, estimator::Estimate(stack, opt));
+  if (!calibration_version.empty()) result.archive.calibration_version = calibration_version;
   IMPASTO_RETURN_IF_ERROR(archive::WriteArchive(result.archive, f.out));
   if (!f.report.empty()) {
     IMPASTO_RETURN_IF_ERROR(WriteFileAtomically(f.report, result.report_json + "\n"));
@@ -99,6 +117,8 @@ void Register_reconstruct(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--camera", flags->camera, "Camera sensitivities (name or CSV) overriding the stack's");
   sub->add_option("--basis-set", flags->basis_set, "Reflectance set for the PCA basis (default booth basis)");
   sub->add_option("--threads", flags->threads, "Worker threads (0 = all cores)");
+  sub->add_option("--calibration", flags->calibration,
+                  "Calibration bundle (a version directory, or a root whose 'current' is used)");
   sub->callback([flags, &ctx] {
     Status s = RunReconstruct(*flags);
     if (!s.ok()) ReportError(ctx, "reconstruct", s.error());
