@@ -1,4 +1,5 @@
 #include "render/lights.h"
+#include "render/parse.h"
 
 #include <charconv>
 #include <cmath>
@@ -12,16 +13,6 @@ namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
 
-Result<double> ParseNumber(std::string_view text, const std::string& where) {
-  double v = 0.0;
-  const auto* end = text.data() + text.size();
-  auto [ptr, ec] = std::from_chars(text.data(), end, v);
-  if (ec != std::errc() || ptr != end || !std::isfinite(v)) {
-    return MakeError(ErrorCode::kInvalidArgument,
-                     "'" + std::string(text) + "' is not a finite number", where);
-  }
-  return v;
-}
 
 // "k=v,k=v" into a map; duplicate or empty keys are errors.
 Result<std::map<std::string, std::string>> SplitKeyValues(std::string_view spec,
@@ -88,7 +79,7 @@ Result<Light> ParseLight(std::string_view spec, const spectral::Spectrum& defaul
                        "unknown key '" + key + "' (expected az, el, dist, x, y, z, i, spd)",
                        where);
     }
-    IMPASTO_ASSIGN_OR_RETURN(num[key], ParseNumber(value, where + " (" + key + ")"));
+    IMPASTO_ASSIGN_OR_RETURN(num[key], ParseFiniteNumber(value, where + " (" + key + ")"));
   }
   IMPASTO_RETURN_IF_ERROR(ValidateSpd(light.spd, where + " (spd " + light.spd_name + ")"));
   if (num.count("i")) {
@@ -153,7 +144,7 @@ Result<Ambient> ParseAmbient(std::string_view spec, const SpdLoader& loader) {
   }
   Ambient ambient;
   ambient.spd_name = std::string(spec.substr(0, colon));
-  IMPASTO_ASSIGN_OR_RETURN(ambient.level, ParseNumber(spec.substr(colon + 1), where));
+  IMPASTO_ASSIGN_OR_RETURN(ambient.level, ParseFiniteNumber(spec.substr(colon + 1), where));
   if (ambient.level < 0.0) return MakeError(ErrorCode::kOutOfRange, "level must be >= 0", where);
   IMPASTO_ASSIGN_OR_RETURN(ambient.spd, loader(ambient.spd_name));
   IMPASTO_RETURN_IF_ERROR(ValidateSpd(ambient.spd, where));

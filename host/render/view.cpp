@@ -1,4 +1,5 @@
 #include "render/view.h"
+#include "render/parse.h"
 
 #include <charconv>
 #include <cmath>
@@ -10,16 +11,6 @@ namespace {
 
 constexpr double kDegToRad = M_PI / 180.0;
 
-Result<double> Number(std::string_view text, const std::string& where) {
-  double v = 0.0;
-  const char* end = text.data() + text.size();
-  auto [ptr, ec] = std::from_chars(text.data(), end, v);
-  if (ec != std::errc() || ptr != end || !std::isfinite(v)) {
-    return MakeError(ErrorCode::kInvalidArgument, "'" + std::string(text) + "' is not a number",
-                     where);
-  }
-  return v;
-}
 
 }  // namespace
 
@@ -42,7 +33,7 @@ Result<View> ParseView(std::string_view spec) {
                        where);
     }
     const std::string key(item.substr(0, eq));
-    IMPASTO_ASSIGN_OR_RETURN(const double v, Number(item.substr(eq + 1), where + " (" + key + ")"));
+    IMPASTO_ASSIGN_OR_RETURN(const double v, ParseFiniteNumber(item.substr(eq + 1), where + " (" + key + ")"));
     if (key == "az") {
       view.azimuth_deg = v;
       have_az = true;
