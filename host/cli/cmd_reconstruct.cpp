@@ -9,6 +9,7 @@
 // atomically; the report says what was modelled and why (docs/estimator.md).
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 
@@ -56,16 +57,12 @@ Status RunReconstruct(const ReconstructFlags& f) {
   // lamps, white/dark frames, clipping level, camera and illuminant; the archive records
   // which version was used.
   std::string calibration_version;
+  std::filesystem::path bundle_basis;  // the bundle's basis file, when it has one
   if (!f.calibration.empty()) {
     IMPASTO_ASSIGN_OR_RETURN(const calib::Bundle bundle, calib::LoadBundle(f.calibration));
     IMPASTO_RETURN_IF_ERROR(calib::ApplyBundle(bundle, &stack));
     calibration_version = bundle.version_id;
-    if (!bundle.basis_csv.empty()) {
-      std::fprintf(stderr,
-                   "impasto reconstruct: note: the bundle's basis %s is not used; the estimator "
-                   "builds its basis from --basis-set (default: the booth's sets)\n",
-                   bundle.basis_csv.string().c_str());
-    }
+    bundle_basis = bundle.basis_csv;
   }
   estimator::EstimatorOptions opt;
   IMPASTO_ASSIGN_OR_RETURN(opt.selection, ParseMethod(f.method));
@@ -74,6 +71,8 @@ Status RunReconstruct(const ReconstructFlags& f) {
   opt.refine_normals_with_specular = f.refine_specular;
   opt.camera = f.camera;
   opt.basis_set = f.basis_set;
+  // An explicit --basis-set overrides the bundle's basis; otherwise the bundle's is used.
+  if (f.basis_set.empty() && !bundle_basis.empty()) opt.basis_csv = bundle_basis.string();
   opt.threads = f.threads;
   IMPASTO_ASSIGN_OR_RETURN(estimator::EstimateResult result, estimator::Estimate(stack, opt));
   if (!calibration_version.empty()) result.archive.calibration_version = calibration_version;

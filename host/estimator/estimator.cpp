@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "estimator/basis.h"
+#include "estimator/basis_io.h"
 #include "estimator/estimator_report.h"
 #include "estimator/photometric.h"
 #include "estimator/reflectance.h"
@@ -78,7 +79,9 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
     illuminant_name = "A (assumed: the stack has no lamp SPD)";
   }
   Basis basis;
-  if (options.basis_set.empty()) {
+  if (!options.basis_csv.empty()) {
+    IMPASTO_ASSIGN_OR_RETURN(basis, LoadBasisCsv(options.basis_csv));
+  } else if (options.basis_set.empty()) {
     IMPASTO_ASSIGN_OR_RETURN(basis, DefaultBasis());
   } else {
     IMPASTO_ASSIGN_OR_RETURN(spectral::SpectralTable set, spectral::LoadReflectanceSet(options.basis_set));

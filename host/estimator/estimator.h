@@ -28,6 +28,8 @@ struct EstimatorOptions {
   bool fit_specular = true;    // eqs (14)–(18); declines with a reason when data is too thin
   bool refine_normals_with_specular = false;  // improvement: explain highlights, not drop them
   std::string basis_set;       // reflectance set for the PCA basis ("" = the default)
+  std::string basis_csv;       // a basis file (basis_io.h), e.g. a calibration bundle's;
+                               // wins over basis_set ("" = none)
   std::string camera;          // override the stack's camera ("" = stack's, else default)
   int threads = 0;             // 0 = all cores
 
