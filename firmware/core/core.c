@@ -61,6 +61,9 @@ void fw_core_rx(fw_core* c, const uint8_t* data, uint32_t len, uint32_t now) {
 /* Adds the time since the last poll to each lit lamp's dose (ms with a us remainder, so no
  * time is lost however often poll runs). */
 static void AccumulateDose(fw_core* c, uint32_t now) {
+  /* A time stamp older than the last accounting (a command stamped before a poll that ran
+   * first) adds nothing rather than wrapping to ~71 minutes. */
+  if ((int32_t)(now - c->last_poll_ticks) <= 0) return;
   uint32_t dt_us = now - c->last_poll_ticks;
   c->last_poll_ticks = now;
   for (uint8_t i = 0; i < IMPASTO_LAMP_COUNT; ++i) {
@@ -100,6 +103,10 @@ static void SetOutputs(fw_core* c, uint16_t mask, bool trigger, uint32_t now) {
     mask = 0;
     trigger = false;
   }
+  /* Account the time up to now under the old mask before it changes: a lamp switched on and
+   * off by commands between two polls (a loaded host, a slow main loop) is still charged
+   * for exactly its on-time, and the off-time before a switch-on is not charged. */
+  if (mask != c->lamp_mask) AccumulateDose(c, now);
   uint16_t turned_on = (uint16_t)(mask & ~c->lamp_mask);
   for (uint8_t i = 0; i < IMPASTO_LAMP_COUNT; ++i) {
     if (turned_on & (1u << i)) c->on_since_ticks[i] = now;

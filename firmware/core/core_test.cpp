@@ -166,6 +166,27 @@ TEST_F(CoreTest, MaxOnTimeTripsAndTheDoseIsCounted) {
   EXPECT_LE(d.dose_ms, 20001u);
 }
 
+// The dose is the on-time between the commands, whatever the poll rate: on at t, off at
+// t + 102 ms with a single poll in between (a loaded host), one more poll 300 ms later.
+TEST_F(CoreTest, DoseCountsTheOnTimeBetweenCommandsNotBetweenPolls) {
+  StartSession(&core_, &seq_);
+  Advance(&core_, 50000, 50000);  // last poll 50 ms before the lamp goes on
+  Board().now_ticks += 50000;
+  ASSERT_EQ(SetLamp(5, true).msg_id, IMPASTO_MSG_ACK);
+  Advance(&core_, 60000, 60000);
+  Board().now_ticks += 42000;
+  ASSERT_EQ(SetLamp(5, false).msg_id, IMPASTO_MSG_ACK);
+  Advance(&core_, 300000, 300000);
+  impasto_msg_get_dose q{5, 0};
+  uint8_t p[8];
+  auto reply = Command(IMPASTO_MSG_GET_DOSE, p, impasto_encode_get_dose(&q, p, sizeof p));
+  impasto_msg_dose d;
+  ASSERT_TRUE(impasto_decode_dose(reply.payload, reply.payload_len, &d));
+  // Exactly 60 + 42 = 102 ms (µs remainders carry; no rounding is involved here).  Charging
+  // at polls instead gives 110 ms (the 50 ms before switch-on plus the 60 ms to the poll).
+  EXPECT_EQ(d.dose_ms, 102u);
+}
+
 TEST_F(CoreTest, RetransmittedCommandIsAnsweredNotRerun) {
   StartSession(&core_, &seq_);
   TakeFrames();
