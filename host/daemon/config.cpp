@@ -1,0 +1,201 @@
+// Config parsing: every key is checked for type and range and named in its error.
+#include "daemon/config.h"
+
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+namespace impasto::daemon {
+namespace {
+
+using nlohmann::json;
+
+class KeyReader {
+ public:
+  KeyReader(const json& obj, std::string where) : obj_(obj), where_(std::move(where)) {}
+
+  Status CheckKnown(const std::set<std::string>& known) const {
+    for (auto it = obj_.begin(); it != obj_.end(); ++it) {
+      if (!known.count(it.key())) {
+        return MakeError(ErrorCode::kInvalidArgument, "unknown key \"" + it.key() + "\"",
+                         Field(it.key()));
+      }
+    }
+    return OkStatus();
+  }
+  std::string Field(const std::string& key) const { return where_ + ": " + key; }
+  bool Has(const std::string& key) const { return obj_.contains(key); }
+
+  Status String(const std::string& key, bool required, std::string* out) const {
+    if (!obj_.contains(key)) return Missing(key, required);
+    const json& v = obj_[key];
+    if (!v.is_string() || v.get<std::string>().empty()) {
+      return MakeError(ErrorCode::kInvalidArgument, "must be a non-empty string", Field(key));
+    }
+    *out = v.get<std::string>();
+    return OkStatus();
+  }
+  Status Int(const std::string& key, int lo, int hi, int* out) const {
+    if (!obj_.contains(key)) return OkStatus();
+    const json& v = obj_[key];
+    if (!v.is_number_integer()) {
+      return MakeError(ErrorCode::kInvalidArgument, "must be an integer", Field(key));
+    }
+    const int64_t x = v.get<int64_t>();
+    if (x < lo || x > hi) {
+      return MakeError(ErrorCode::kOutOfRange,
+                       std::to_string(x) + " is outside [" + std::to_string(lo) + ", " +
+                           std::to_string(hi) + "]",
+                       Field(key));
+    }
+    *out = static_cast<int>(x);
+    return OkStatus();
+  }
+  Status Fraction(const std::string& key, double* out) const {
+    if (!obj_.contains(key)) return OkStatus();
+    const json& v = obj_[key];
+    if (!v.is_number()) return MakeError(ErrorCode::kInvalidArgument, "must be a number", Field(key));
+    const double x = v.get<double>();
+    if (!(x >= 0.0 && x <= 1.0)) {
+      return MakeError(ErrorCode::kOutOfRange, "must be a fraction in [0, 1]", Field(key));
+    }
+    *out = x;
+    return OkStatus();
+  }
+  Status Bool(const std::string& key, bool* out) const {
+    if (!obj_.contains(key)) return OkStatus();
+    if (!obj_[key].is_boolean()) {
+      return MakeError(ErrorCode::kInvalidArgument, "must be true or false", Field(key));
+    }
+    *out = obj_[key].get<bool>();
+    return OkStatus();
+  }
+
+ private:
+  Status Missing(const std::string& key, bool required) const {
+    if (!required) return OkStatus();
+    return MakeError(ErrorCode::kNotFound, "required key is missing", Field(key));
+  }
+  const json& obj_;
+  std::string where_;
+};
+
+// Lamp on-times: the firmware switches a lamp off after 20 s on (firmware/README.md), so a
+// settle plus exposure beyond that could never complete.
+constexpr int kMaxLampMs = 19000;
+
+Status ReadTiming(const json& obj, const std::string& where, LampTiming* t) {
+  if (!obj.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", where);
+  KeyReader r(obj, where);
+  IMPASTO_RETURN_IF_ERROR(r.CheckKnown({"settle_ms", "exposure_ms"}));
+  IMPASTO_RETURN_IF_ERROR(r.Int("settle_ms", 0, kMaxLampMs, &t->settle_ms));
+  IMPASTO_RETURN_IF_ERROR(r.Int("exposure_ms", 0, kMaxLampMs, &t->exposure_ms));
+  if (t->settle_ms + t->exposure_ms > kMaxLampMs) {
+    return MakeError(ErrorCode::kOutOfRange,
+                     "settle_ms + exposure_ms exceeds the controller's 20 s lamp limit", where);
+  }
+  return OkStatus();
+}
+
+std::filesystem::path Resolve(const std::filesystem::path& base, const std::string& p) {
+  const std::filesystem::path path(p);
+  return path.is_absolute() || base.empty() ? path : base / path;
+}
+
+}  // namespace
+
+Status ValidateCameraSpec(const std::string& spec, const std::string& where) {
+  const auto colon = spec.find(':');
+  const std::string kind = colon == std::string::npos ? spec : spec.substr(0, colon);
+  const std::string arg = colon == std::string::npos ? "" : spec.substr(colon + 1);
+  if ((kind != "sim" && kind != "v4l2" && kind != "libcamera") || arg.empty()) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "\"" + spec + "\" is not sim:STACK_DIR, v4l2:/dev/videoN or libcamera:ID",
+                     where);
+  }
+  return OkStatus();
+}
+
+Result<DaemonConfig> ParseConfig(const std::string& json_text, const std::string& where,
+                                 const std::filesystem::path& base_dir) {
+  const json doc = json::parse(json_text, nullptr, /*allow_exceptions=*/false);
+  if (doc.is_discarded()) return MakeError(ErrorCode::kParse, "not valid JSON", where);
+  if (!doc.is_object()) return MakeError(ErrorCode::kParse, "must be a JSON object", where);
+  KeyReader r(doc, where);
+  IMPASTO_RETURN_IF_ERROR(r.CheckKnown(
+      {"rig", "camera", "calibration", "spool", "output", "modbus", "lamps", "heartbeat_ms",
+       "poll_ms", "auto_run", "frame_timeout_ms", "rig_max_attempts", "max_saturated_fraction",
+       "min_signal_fraction", "max_dark_fraction", "estimator_threads", "preview_illuminant"}));
+  DaemonConfig c;
+  std::string s;
+  IMPASTO_RETURN_IF_ERROR(r.String("rig", true, &c.rig));
+  IMPASTO_RETURN_IF_ERROR(r.String("camera", true, &c.camera));
+  IMPASTO_RETURN_IF_ERROR(ValidateCameraSpec(c.camera, r.Field("camera")));
+  if (c.camera.rfind("sim:", 0) == 0) {
+    c.camera = "sim:" + Resolve(base_dir, c.camera.substr(4)).string();
+  }
+  IMPASTO_RETURN_IF_ERROR(r.String("calibration", true, &s));
+  c.calibration = Resolve(base_dir, s);
+  IMPASTO_RETURN_IF_ERROR(r.String("spool", true, &s));
+  c.spool = Resolve(base_dir, s);
+  IMPASTO_RETURN_IF_ERROR(r.String("output", true, &s));
+  c.output = Resolve(base_dir, s);
+  if (r.Has("modbus")) {
+    const json& m = doc["modbus"];
+    const std::string mw = r.Field("modbus");
+    if (!m.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", mw);
+    KeyReader mr(m, mw);
+    IMPASTO_RETURN_IF_ERROR(mr.CheckKnown({"address", "port"}));
+    IMPASTO_RETURN_IF_ERROR(mr.String("address", false, &c.modbus_address));
+    IMPASTO_RETURN_IF_ERROR(mr.Int("port", 0, 65535, &c.modbus_port));
+  }
+  if (r.Has("lamps")) {
+    const json& l = doc["lamps"];
+    const std::string lw = r.Field("lamps");
+    if (!l.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", lw);
+    for (auto it = l.begin(); it != l.end(); ++it) {
+      if (it.key() == "default") {
+        IMPASTO_RETURN_IF_ERROR(ReadTiming(it.value(), lw + ".default", &c.default_timing));
+      }
+    }
+    for (auto it = l.begin(); it != l.end(); ++it) {
+      if (it.key() == "default") continue;
+      LampTiming t = c.default_timing;  // a lamp's entry overrides only what it names
+      IMPASTO_RETURN_IF_ERROR(ReadTiming(it.value(), lw + "." + it.key(), &t));
+      c.lamp_timing[it.key()] = t;
+    }
+  }
+  // 250 ms is the firmware's period; it shuts lamps down after 4 missed periods, so a longer
+  // period than 250 ms would trip it.
+  IMPASTO_RETURN_IF_ERROR(r.Int("heartbeat_ms", 20, 250, &c.heartbeat_ms));
+  IMPASTO_RETURN_IF_ERROR(r.Int("poll_ms", 10, 1000, &c.poll_ms));
+  IMPASTO_RETURN_IF_ERROR(r.Bool("auto_run", &c.auto_run));
+  IMPASTO_RETURN_IF_ERROR(r.Int("frame_timeout_ms", 10, 60000, &c.frame_timeout_ms));
+  IMPASTO_RETURN_IF_ERROR(r.Int("rig_max_attempts", 1, 16, &c.rig_max_attempts));
+  IMPASTO_RETURN_IF_ERROR(r.Fraction("max_saturated_fraction", &c.max_saturated_fraction));
+  IMPASTO_RETURN_IF_ERROR(r.Fraction("min_signal_fraction", &c.min_signal_fraction));
+  IMPASTO_RETURN_IF_ERROR(r.Fraction("max_dark_fraction", &c.max_dark_fraction));
+  IMPASTO_RETURN_IF_ERROR(r.Int("estimator_threads", 0, 256, &c.estimator_threads));
+  IMPASTO_RETURN_IF_ERROR(r.String("preview_illuminant", false, &c.preview_illuminant));
+  return c;
+}
+
+Result<DaemonConfig> LoadConfig(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return MakeError(ErrorCode::kNotFound, "cannot open the configuration", path.string());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  IMPASTO_ASSIGN_OR_RETURN(DaemonConfig c,
+                           ParseConfig(ss.str(), path.string(), path.parent_path()));
+  c.source = path;
+  return c;
+}
+
+LampTiming TimingFor(const DaemonConfig& config, const std::string& lamp_name) {
+  const auto it = config.lamp_timing.find(lamp_name);
+  return it == config.lamp_timing.end() ? config.default_timing : it->second;
+}
+
+}  // namespace impasto::daemon

@@ -1,0 +1,87 @@
+// Config parsing: every bad key is named; defaults and overrides are what docs/daemon.md says.
+#include "daemon/config.h"
+
+#include <gtest/gtest.h>
+
+namespace impasto::daemon {
+namespace {
+
+const char* kMinimal = R"({"rig": "unix:/run/fw.sock", "camera": "sim:stack",
+  "calibration": "bundles", "spool": "spool", "output": "out"})";
+
+std::string With(const std::string& extra) {
+  std::string s = kMinimal;
+  s.pop_back();
+  return s + ", " + extra + "}";
+}
+
+Error ParseError(const std::string& text) {
+  auto c = ParseConfig(text, "booth.json", "/srv/booth");
+  EXPECT_FALSE(c.ok());
+  return c.ok() ? Error{} : c.error();
+}
+
+TEST(Config, MinimalFileGetsDocumentedDefaultsAndRelativePathsResolveAgainstItsFolder) {
+  auto c = ParseConfig(kMinimal, "booth.json", "/srv/booth");
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_EQ(c->rig, "unix:/run/fw.sock");
+  EXPECT_EQ(c->camera, "sim:/srv/booth/stack");
+  EXPECT_EQ(c->calibration, "/srv/booth/bundles");
+  EXPECT_EQ(c->spool, "/srv/booth/spool");
+  EXPECT_EQ(c->modbus_port, 0);  // panel off unless asked for
+  EXPECT_EQ(c->heartbeat_ms, 250);
+  EXPECT_TRUE(c->auto_run);
+  EXPECT_EQ(TimingFor(*c, "TOP").settle_ms, 200);
+}
+
+TEST(Config, UnknownTopLevelKeyIsNamed) {
+  const Error e = ParseError(With(R"("heartbeet_ms": 100)"));
+  EXPECT_EQ(e.where, "booth.json: heartbeet_ms");
+  EXPECT_NE(e.message.find("unknown key"), std::string::npos);
+}
+
+TEST(Config, UnknownNestedKeysAreNamedWithTheirPath) {
+  EXPECT_EQ(ParseError(With(R"("modbus": {"adress": "0.0.0.0"})")).where, "booth.json: modbus: adress");
+  EXPECT_EQ(ParseError(With(R"("lamps": {"TOP": {"settle": 5}})")).where, "booth.json: lamps.TOP: settle");
+}
+
+TEST(Config, WrongTypesAndRangesAreNamed) {
+  EXPECT_EQ(ParseError(With(R"("heartbeat_ms": "fast")")).where, "booth.json: heartbeat_ms");
+  // 400 ms would trip the firmware's 4 × 250 ms heartbeat watchdog only sometimes: refused.
+  const Error e = ParseError(With(R"("heartbeat_ms": 400)"));
+  EXPECT_EQ(e.code, ErrorCode::kOutOfRange);
+  EXPECT_EQ(e.where, "booth.json: heartbeat_ms");
+  EXPECT_EQ(ParseError(With(R"("modbus": {"port": 70000})")).where, "booth.json: modbus: port");
+  EXPECT_EQ(ParseError(With(R"("max_saturated_fraction": 1.5)")).where,
+            "booth.json: max_saturated_fraction");
+  EXPECT_EQ(ParseError(With(R"("auto_run": 1)")).where, "booth.json: auto_run");
+}
+
+TEST(Config, MissingRequiredKeyAndBadCameraAreNamed) {
+  EXPECT_EQ(ParseError(R"({"camera": "sim:s", "calibration": "b", "spool": "s", "output": "o"})").where,
+            "booth.json: rig");
+  const Error e = ParseError(R"({"rig": "unix:x", "camera": "usb:0", "calibration": "b",
+                                 "spool": "s", "output": "o"})");
+  EXPECT_EQ(e.where, "booth.json: camera");
+  EXPECT_EQ(ParseError("{not json").code, ErrorCode::kParse);
+}
+
+TEST(Config, LampEntryOverridesOnlyWhatItNamesOnTopOfTheDefault) {
+  auto c = ParseConfig(With(R"("lamps": {"AZ090": {"exposure_ms": 40},
+                                         "default": {"settle_ms": 30, "exposure_ms": 10}})"),
+                       "booth.json", "");
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_EQ(TimingFor(*c, "TOP").settle_ms, 30);
+  EXPECT_EQ(TimingFor(*c, "TOP").exposure_ms, 10);
+  EXPECT_EQ(TimingFor(*c, "AZ090").settle_ms, 30);  // from the default, given after it
+  EXPECT_EQ(TimingFor(*c, "AZ090").exposure_ms, 40);
+}
+
+TEST(Config, LampOnTimeBeyondTheControllersTwentySecondLimitIsRefused) {
+  const Error e = ParseError(With(R"("lamps": {"TOP": {"settle_ms": 15000, "exposure_ms": 5000}})"));
+  EXPECT_EQ(e.where, "booth.json: lamps.TOP");
+  EXPECT_EQ(e.code, ErrorCode::kOutOfRange);
+}
+
+}  // namespace
+}  // namespace impasto::daemon

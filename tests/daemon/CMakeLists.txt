@@ -1,0 +1,13 @@
+# impastod end to end (engineer daemon): the daemon against impasto-fw-sim on a unix socket,
+# the simulated camera and its Modbus panel on loopback, read with libmodbus's client.
+if(TARGET impasto AND TARGET impasto-fw-sim AND TARGET impastod AND IMPASTO_WITH_MODBUS)
+  impasto_test(impasto_daemon_integration_test
+    SOURCES daemon_fixture.cpp daemon_integration_test.cpp
+    DEPS impasto_daemon PkgConfig::LIBMODBUS nlohmann_json::nlohmann_json
+    TIMEOUT 60)
+  target_compile_definitions(impasto_daemon_integration_test PRIVATE
+    IMPASTO_CLI="$<TARGET_FILE:impasto>"
+    IMPASTO_FW_SIM="$<TARGET_FILE:impasto-fw-sim>"
+    IMPASTOD="$<TARGET_FILE:impastod>")
+  add_dependencies(impasto_daemon_integration_test impasto impasto-fw-sim impastod)
+endif()

@@ -1,0 +1,290 @@
+// BoothTest set-up: simulated painting, bundle, camera stack, controller, daemon.
+#include "daemon_fixture.h"
+
+#include <fcntl.h>
+#include <netinet/in.h>
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+#include <modbus/modbus.h>
+
+#include "calib/bundle.h"
+#include "calib/lights.h"
+#include "calib/linearity.h"
+#include "calib/white.h"
+#include "imaging/stack_io.h"
+
+namespace impasto::daemon_test {
+namespace fs = std::filesystem;
+using std::chrono::milliseconds;
+
+bool Child::Start(const std::vector<std::string>& argv, const fs::path& log) {
+  std::vector<char*> args;
+  for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  const pid_t pid = fork();
+  if (pid < 0) return false;
+  if (pid == 0) {
+    const int fd = open(log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    if (fd >= 0) dup2(fd, 1), dup2(fd, 2);
+    execv(args[0], args.data());
+    _exit(127);
+  }
+  pid_ = pid;
+  return true;
+}
+
+void Child::Signal(int sig) const {
+  if (pid_ > 0) kill(pid_, sig);
+}
+
+int Child::Wait(milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (pid_ > 0 && std::chrono::steady_clock::now() < end) {
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(milliseconds(5));
+  }
+  return -1;
+}
+
+void Child::Kill() {
+  if (pid_ <= 0) return;
+  kill(pid_, SIGKILL);
+  waitpid(pid_, nullptr, 0);
+  pid_ = -1;
+}
+
+PanelClient::~PanelClient() {
+  if (ctx_) {
+    modbus_close(static_cast<modbus_t*>(ctx_));
+    modbus_free(static_cast<modbus_t*>(ctx_));
+  }
+}
+
+bool PanelClient::Connect(int port, milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    modbus_t* m = modbus_new_tcp("127.0.0.1", port);
+    if (m && modbus_connect(m) == 0) {
+      modbus_set_response_timeout(m, 1, 0);
+      ctx_ = m;
+      return true;
+    }
+    if (m) modbus_free(m);
+    std::this_thread::sleep_for(milliseconds(20));
+  }
+  return false;
+}
+
+bool PanelClient::Read(std::array<uint16_t, 10>* regs) {
+  return ctx_ && modbus_read_input_registers(static_cast<modbus_t*>(ctx_), 0, 10, regs->data()) == 10;
+}
+
+bool PanelClient::WriteCoil(int address) {
+  return ctx_ && modbus_write_bit(static_cast<modbus_t*>(ctx_), address, 1) == 1;
+}
+
+namespace {
+
+imaging::ImageF ToFloat(const imaging::ImageU16& im) {
+  imaging::ImageF f(im.width(), im.height(), im.channels());
+  for (size_t i = 0; i < im.sample_count(); ++i) f.data()[i] = im.data()[i];
+  return f;
+}
+
+int FreeTcpPort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t len = sizeof a;
+  int port = 0;
+  if (bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+      getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len) == 0) {
+    port = ntohs(a.sin_port);
+  }
+  close(fd);
+  return port;
+}
+
+// The bundle the booth would have after calibration, made from the simulator's own lamps,
+// white boards (dark-subtracted, as calibrate white writes them) and dark frame.
+std::string MakeBundle(const imaging::Stack& st, const fs::path& work, const fs::path& root) {
+  calib::LightCalibration lights;
+  lights.camera = {st.width(), st.height(), st.pixel_pitch_mm, st.camera_distance_mm};
+  lights.sphere_diameter_mm = 25.4;
+  calib::WhiteCalibration white;
+  const imaging::ImageF dark = ToFloat(*st.dark);
+  for (size_t i = 0; i < st.frames.size(); ++i) {
+    calib::LampCalibration l;
+    l.name = st.frames[i].lamp.name;
+    l.direction = st.frames[i].lamp.direction;
+    l.position_mm = st.frames[i].lamp.position_mm;
+    lights.lamps.push_back(l);
+    calib::LampWhite w;
+    w.lamp = l.name;
+    w.mean = ToFloat(st.white[i]);
+    for (size_t k = 0; k < w.mean.sample_count(); ++k) w.mean.data()[k] -= dark.data()[k];
+    w.stddev = imaging::ImageF(st.width(), st.height(), 3, 0.0f);
+    w.frames = 1;
+    white.lamps.push_back(std::move(w));
+  }
+  white.dark = dark;
+  white.dark_stddev = imaging::ImageF(st.width(), st.height(), 3, 0.0f);
+  calib::LinearityResult lin;
+  lin.white_level = st.white_level;
+  lin.black_level = st.black_level;
+  if (!calib::WriteLightsJson(lights, work / "lights.json").ok() ||
+      !calib::WriteWhiteCalibration(white, work / "white").ok() ||
+      !calib::WriteLinearityJson(lin, work / "linearity.json").ok()) {
+    return "";
+  }
+  calib::BundleInputs in;
+  in.lights_json = work / "lights.json";
+  in.white_dir = work / "white";
+  in.linearity_json = work / "linearity.json";
+  in.camera = (fs::path(st.source) / "camera.csv").string();
+  in.illuminant = (fs::path(st.source) / "illuminant.csv").string();
+  for (const auto& l : lights.lamps) in.lux[l.name] = l.name == "TOP" ? 1000.0 : 800.0;
+  in.white_reflectance = st.white_reflectance;
+  auto w = calib::WriteBundle(in, root);
+  if (!w.ok()) ADD_FAILURE() << w.error().ToString();
+  return w.ok() ? w->version_id : "";
+}
+
+}  // namespace
+
+void BoothTest::SetUp() {
+  std::string tmpl = (fs::temp_directory_path() / "impasto_daemon_XXXXXX").string();
+  ASSERT_NE(mkdtemp(tmpl.data()), nullptr);
+  dir_ = tmpl;
+  stack_dir_ = dir_ / "stack";
+  camera_dir_ = dir_ / "camera";
+  bundle_root_ = dir_ / "bundles";
+  spool_ = dir_ / "spool";
+  out_ = dir_ / "out";
+  link_ = (dir_ / "fw.sock").string();
+  control_ = (dir_ / "fw-control.sock").string();
+  const std::string cmd = std::string("'") + IMPASTO_CLI + "' simulate --out '" + stack_dir_.string() +
+                          "' --size 160x120 --seed 1 > '" + (dir_ / "simulate.log").string() + "' 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto st = imaging::ReadStack(stack_dir_);
+  ASSERT_TRUE(st.ok()) << st.error().ToString();
+  ASSERT_EQ(st->frames.size(), 9u);
+  ASSERT_TRUE(st->dark.has_value());
+  st->source = stack_dir_.string();
+  version_id_ = MakeBundle(*st, dir_, bundle_root_);
+  ASSERT_FALSE(version_id_.empty());
+  // What the camera will deliver, in capture order: the nine lamp frames, then the dark.
+  imaging::Stack cam = *st;
+  cam.white.clear();
+  imaging::Frame dark;
+  dark.file = "dark";
+  dark.image = *st->dark;
+  dark.lamp.name = "DARK";
+  cam.frames.push_back(dark);
+  cam.dark.reset();
+  const Status w = imaging::WriteStack(cam, camera_dir_);
+  ASSERT_TRUE(w.ok()) << w.error().ToString();
+  ASSERT_TRUE(StartSim());
+}
+
+void BoothTest::TearDown() {
+  daemon_.Signal(SIGTERM);
+  if (daemon_.Wait(milliseconds(5000)) < 0) daemon_.Kill();
+  sim_.Kill();
+  if (HasFailure()) std::fprintf(stderr, "--- impastod log ---\n%s\n", DaemonLog().c_str());
+  std::error_code ec;
+  fs::remove_all(dir_, ec);
+}
+
+bool BoothTest::StartSim() {
+  std::error_code ec;
+  fs::remove(control_, ec);
+  if (!sim_.Start({IMPASTO_FW_SIM, "--link", "unix:" + link_, "--control", control_}, dir_ / "sim.log")) {
+    return false;
+  }
+  const auto end = std::chrono::steady_clock::now() + milliseconds(3000);
+  while (std::chrono::steady_clock::now() < end) {
+    if (fs::exists(control_) && fs::exists(link_)) return true;
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  return false;
+}
+
+bool BoothTest::StartDaemon(const nlohmann::json& overrides) {
+  panel_port_ = FreeTcpPort();
+  nlohmann::json c = {{"rig", "unix:" + link_}, {"camera", "sim:camera"}, {"calibration", "bundles"},
+                      {"spool", "spool"}, {"output", "out"},
+                      {"modbus", {{"address", "127.0.0.1"}, {"port", panel_port_}}},
+                      {"lamps", {{"default", {{"settle_ms", 60}, {"exposure_ms", 30}}}}},
+                      {"heartbeat_ms", 100}, {"poll_ms", 20}, {"rig_max_attempts", 3},
+                      {"estimator_threads", 2}};
+  c.update(overrides);
+  std::ofstream(dir_ / "impastod.json") << c.dump(2);
+  if (!daemon_.Start({IMPASTOD, "--config", (dir_ / "impastod.json").string()}, dir_ / "impastod.log")) {
+    return false;
+  }
+  return panel_.Connect(panel_port_, milliseconds(5000));
+}
+
+void BoothTest::DropJob(const std::string& name) {
+  fs::create_directories(spool_ / "incoming");
+  const fs::path tmp = spool_ / "incoming" / ("." + name + ".json");
+  std::ofstream(tmp) << nlohmann::json({{"name", name}}).dump();
+  fs::rename(tmp, spool_ / "incoming" / (name + ".json"));
+}
+
+nlohmann::json BoothTest::WaitResult(const std::string& name, milliseconds timeout, bool* ok) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    for (const char* sub : {"done", "failed"}) {
+      const fs::path p = spool_ / sub / (name + ".result.json");
+      // The job file moves in after its result: wait for both so the filing is complete.
+      if (fs::exists(p) && fs::exists(spool_ / sub / (name + ".json"))) {
+        if (ok) *ok = std::string(sub) == "done";
+        std::ifstream in(p);
+        return nlohmann::json::parse(in, nullptr, false);
+      }
+    }
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  return nullptr;
+}
+
+unsigned BoothTest::SimLamps() {
+  const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  std::snprintf(a.sun_path, sizeof a.sun_path, "%s", control_.c_str());
+  unsigned lamps = 0xFFFF;
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 && write(fd, "get\n", 4) == 4) {
+    std::string line;
+    char ch;
+    while (read(fd, &ch, 1) == 1 && ch != '\n') line += ch;
+    std::sscanf(line.c_str(), "lamps=0x%x", &lamps);
+  }
+  close(fd);
+  return lamps;
+}
+
+std::string BoothTest::DaemonLog() const {
+  std::ifstream in(dir_ / "impastod.log");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace impasto::daemon_test

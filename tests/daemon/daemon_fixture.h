@@ -1,0 +1,96 @@
+// The booth in a temporary directory for impastod's integration tests: a small simulated
+// painting (`impasto simulate`, 160x120), a calibration bundle made from the simulator's own
+// lamps, white boards and dark frame (calib::WriteBundle), a camera stack replaying the nine
+// lamp frames and then the dark frame in capture order, the lamp controller (impasto-fw-sim
+// on a unix socket) and impastod itself with a Modbus panel on loopback.
+#pragma once
+
+#include <sys/types.h>
+
+#include <array>
+#include <chrono>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+namespace impasto::daemon_test {
+
+// A child process stopped by its own pid only.
+class Child {
+ public:
+  Child() = default;
+  ~Child() { Kill(); }
+  Child(const Child&) = delete;
+  Child& operator=(const Child&) = delete;
+  bool Start(const std::vector<std::string>& argv, const std::filesystem::path& log);
+  void Signal(int sig) const;
+  // Waits for the exit; the exit code, or -1 on timeout (the child is left running).
+  int Wait(std::chrono::milliseconds timeout);
+  void Kill();  // SIGKILL and reap (no-op when not running)
+  bool running() const { return pid_ > 0; }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// libmodbus client of the daemon's panel (protocol/modbus.md).
+class PanelClient {
+ public:
+  ~PanelClient();
+  bool Connect(int port, std::chrono::milliseconds timeout);
+  // Registers 0..9, or false when the read failed.
+  bool Read(std::array<uint16_t, 10>* regs);
+  bool WriteCoil(int address);
+
+ private:
+  void* ctx_ = nullptr;  // modbus_t*, kept out of this header
+};
+
+class BoothTest : public ::testing::Test {
+ protected:
+  void SetUp() override;
+  void TearDown() override;
+
+  bool StartSim();                    // impasto-fw-sim on link_ / control_
+  bool StartDaemon(const nlohmann::json& overrides = nlohmann::json::object());
+  void DropJob(const std::string& name);
+  // The job's result JSON once it appears in done/ or failed/ (null on timeout).
+  nlohmann::json WaitResult(const std::string& name, std::chrono::milliseconds timeout,
+                            bool* ok = nullptr);
+  // The sim's physical lamp outputs (`get` on its control socket); 0xFFFF when unreadable.
+  unsigned SimLamps();
+  // Polls the panel until `pred` holds (true) or the timeout passes; remembers every
+  // booth_state seen in states_seen_.
+  template <typename Pred>
+  bool PollPanel(Pred pred, std::chrono::milliseconds timeout);
+  std::string DaemonLog() const;
+
+  std::filesystem::path dir_;
+  std::filesystem::path stack_dir_, camera_dir_, bundle_root_, spool_, out_;
+  std::string version_id_;
+  std::string link_, control_;
+  int panel_port_ = 0;
+  Child sim_, daemon_;
+  PanelClient panel_;
+  std::array<uint16_t, 10> regs_{};
+  std::vector<int> states_seen_;
+};
+
+template <typename Pred>
+bool BoothTest::PollPanel(Pred pred, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (std::chrono::steady_clock::now() < end) {
+    if (panel_.Read(&regs_)) {
+      if (states_seen_.empty() || states_seen_.back() != regs_[1]) states_seen_.push_back(regs_[1]);
+      if (pred(regs_)) return true;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return false;
+}
+
+}  // namespace impasto::daemon_test
