@@ -2,7 +2,7 @@
 # .lp files, white/dark reference frames, camera linearity, and the versioned bundle the daemon
 # and `impasto reconstruct` load (docs/calibration.md).
 impasto_library(impasto_calib
-  SOURCES geometry.cpp sphere.cpp lights.cpp lights_io.cpp lp_file.cpp white.cpp white_io.cpp
+  SOURCES geometry.cpp sphere.cpp highlight.cpp lights.cpp lights_io.cpp lp_file.cpp white.cpp white_io.cpp
           linearity.cpp linearity_io.cpp bundle.cpp bundle_apply.cpp
   DEPS impasto_common impasto_spectral impasto_imaging opencv_core opencv_imgproc
        Eigen3::Eigen nlohmann_json::nlohmann_json)

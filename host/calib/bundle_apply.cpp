@@ -7,10 +7,16 @@
 namespace impasto::calib {
 namespace {
 
-imaging::ImageU16 ToU16(const imaging::ImageF& f) {
+// Code values to 16-bit; with `add`, that frame is added first (one channel or as many as f).
+imaging::ImageU16 ToU16(const imaging::ImageF& f, const imaging::ImageF* add = nullptr) {
   imaging::ImageU16 out(f.width(), f.height(), f.channels());
+  const int c = f.channels();
   for (size_t i = 0; i < f.sample_count(); ++i) {
-    const double v = std::isfinite(f.data()[i]) ? f.data()[i] : 0.0;
+    double v = std::isfinite(f.data()[i]) ? f.data()[i] : 0.0;
+    if (add != nullptr) {
+      const size_t j = add->channels() == c ? i : i / static_cast<size_t>(c);
+      if (std::isfinite(add->data()[j])) v += add->data()[j];
+    }
     out.data()[i] = static_cast<uint16_t>(std::clamp(std::round(v), 0.0, 65535.0));
   }
   return out;
@@ -51,15 +57,23 @@ Status ApplyBundle(const Bundle& b, imaging::Stack* stack) {
     }
     return OkStatus();
   };
+  if (b.dark) IMPASTO_RETURN_IF_ERROR(check_size(*b.dark, "the dark frame"));
+  if (b.dark && b.dark->channels() != 1 && !b.white.empty() &&
+      b.dark->channels() != b.white.front().channels()) {
+    return MakeError(ErrorCode::kInvalidArgument, "the dark frame's channels differ from the white frames'" + tag,
+                     b.dir.string());
+  }
   std::vector<imaging::ImageU16> white;
   if (!b.white.empty()) {
     for (size_t i = 0; i < match.size(); ++i) {
       const auto& wf = b.white[static_cast<size_t>(match[i])];
       IMPASTO_RETURN_IF_ERROR(check_size(wf, "white frame " + b.lamps[static_cast<size_t>(match[i])].name));
-      white.push_back(ToU16(wf));
+      // calibrate white stores the board dark-subtracted (white.h: WhiteSet::mean), but a
+      // stack's white frames are raw captures from which the estimator subtracts the dark
+      // frame itself (eqs 3, 6): the dark goes back on, or it would be subtracted twice.
+      white.push_back(ToU16(wf, b.dark ? &*b.dark : nullptr));
     }
   }
-  if (b.dark) IMPASTO_RETURN_IF_ERROR(check_size(*b.dark, "the dark frame"));
   // All checks passed: modify the stack.
   for (size_t i = 0; i < match.size(); ++i) {
     const BundleLamp& l = b.lamps[static_cast<size_t>(match[i])];

@@ -140,7 +140,9 @@ TEST_F(BundleTest, ApplyToStack) {
   EXPECT_FALSE(s.frames[0].lamp.position_mm.has_value());
   EXPECT_TRUE(s.frames[1].lamp.position_mm.has_value());
   ASSERT_EQ(s.white.size(), 3u);
-  EXPECT_EQ(s.white[0].at(0, 0, 0), 3000);  // L2's board
+  // L2's board: stored dark-subtracted (3000), handed to the stack raw like its frames (+50),
+  // because the estimator subtracts the stack's dark from the white frames itself.
+  EXPECT_EQ(s.white[0].at(0, 0, 0), 3050);
   EXPECT_DOUBLE_EQ(s.white_level, 59000.0);
   EXPECT_EQ(s.dark->at(0, 0, 0), 50);
   s.frames[2].lamp.name = "L9";

@@ -20,6 +20,7 @@ Result<SphereSample> Observe(const LightFrame& frame, int index, const SphereOut
   s.sphere_index = index;
   s.outline = outline;
   s.highlight_px = hl.centre_px;
+  s.highlight_fitted = hl.fitted;
   s.centre_mm = SphereCentreFromOutline(opt.camera, outline, radius_mm, opt.sphere_base_z_mm);
   const Ray ray = PixelRay(opt.camera, hl.centre_px);
   auto hit = IntersectSphere(ray, s.centre_mm, radius_mm);
@@ -59,7 +60,6 @@ Result<LightCalibration> CalibrateLights(const std::vector<LightFrame>& frames,
   // Spheres per placement, found on the per-pixel maximum over the placement's frames.
   std::map<std::string, std::vector<SphereOutline>> outlines;
   std::map<std::string, imaging::ImageF> brightest;
-  std::map<std::string, std::string> first_file;
   for (const LightFrame& f : frames) {
     if (f.luminance.width() != opt.camera.width_px || f.luminance.height() != opt.camera.height_px) {
       return MakeError(ErrorCode::kInvalidArgument,
@@ -69,22 +69,22 @@ Result<LightCalibration> CalibrateLights(const std::vector<LightFrame>& frames,
                        f.file);
     }
     auto [it, fresh] = brightest.try_emplace(f.placement, f.luminance);
-    if (fresh) {
-      first_file[f.placement] = f.file;
-      continue;
-    }
+    if (fresh) continue;
     for (size_t i = 0; i < f.luminance.sample_count(); ++i) {
       it->second.data()[i] = std::max(it->second.data()[i], f.luminance.data()[i]);
     }
   }
   for (const auto& [placement, im] : brightest) {
     // A failure here names the placement's first frame; with one frame, that frame.
-    const bool single = std::count_if(frames.begin(), frames.end(), [&](const LightFrame& f) {
-                          return f.placement == placement;
-                        }) == 1;
-    const std::string where = single ? first_file[placement]
-                                     : "the brightest-of image of the frames" +
-                                           (placement.empty() ? std::string() : " @" + placement);
+    std::vector<std::string> files;
+    for (const LightFrame& f : frames) {
+      if (f.placement == placement) files.push_back(f.file);
+    }
+    const std::string where =
+        files.size() == 1 ? files.front()
+                          : "the brightest-of image of " + std::to_string(files.size()) +
+                                " frames (" + files.front() + " ... " + files.back() + ")" +
+                                (placement.empty() ? std::string() : " @" + placement);
     IMPASTO_ASSIGN_OR_RETURN(outlines[placement],
                              DetectSpheres(im, !opt.camera.orthographic(), opt.detect, where));
   }
@@ -100,7 +100,8 @@ Result<LightCalibration> CalibrateLights(const std::vector<LightFrame>& frames,
     for (size_t k = 0; k < spheres.size(); ++k) {
       const int idx = static_cast<int>(k);
       IMPASTO_ASSIGN_OR_RETURN(Highlight hl,
-                               FindHighlight(f.luminance, spheres[k], opt.detect, f.file, idx));
+                               FindHighlight(f.luminance, spheres[k], opt.detect, f.file, idx,
+                                             f.clip_luminance));
       IMPASTO_ASSIGN_OR_RETURN(SphereSample s, Observe(f, idx, spheres[k], hl, opt));
       lamp.samples.push_back(std::move(s));
     }

@@ -30,6 +30,8 @@ struct LightFrame {
   // which are found once on the brightest-of image over those frames (each lamp's cast
   // shadows and highlights move, the spheres do not).  "" = the only placement.
   std::string placement;
+  // ClipLuminance() of the frame: below it no channel is clipped (the highlight's skirt).
+  double clip_luminance = 1.0;
 };
 
 struct LightsOptions {
@@ -48,6 +50,7 @@ struct SphereSample {
   int sphere_index = 0;
   SphereOutline outline;
   Eigen::Vector2d highlight_px{0.0, 0.0};
+  bool highlight_fitted = false;  // from the skirt fit (else the centroid: highlight.cpp)
   Eigen::Vector3d centre_mm{0.0, 0.0, 0.0};   // sphere centre, canvas frame
   Eigen::Vector3d surface_mm{0.0, 0.0, 0.0};  // the highlight point on the sphere
   Eigen::Vector3d direction{0.0, 0.0, 1.0};   // unit, from the highlight toward the lamp

@@ -60,6 +60,7 @@ Result<std::vector<LightFrame>> ReadLightFrames(const fs::path& dir, double whit
       f.file = fr.file;
       f.lamp = fr.lamp.name.empty() ? fs::path(fr.file).stem().string() : fr.lamp.name;
       f.luminance = Luminance(fr.image, stack.white_level);
+      f.clip_luminance = ClipLuminance(fr.image, stack.white_level);
       frames.push_back(std::move(f));
     }
     if (camera->width_px == 0) camera->width_px = stack.width(), camera->height_px = stack.height();
@@ -91,6 +92,7 @@ Result<std::vector<LightFrame>> ReadLightFrames(const fs::path& dir, double whit
     f.lamp = stem.substr(0, at);
     f.placement = at == std::string::npos ? "" : stem.substr(at + 1);
     f.luminance = Luminance(img, white_level);
+    f.clip_luminance = ClipLuminance(img, white_level);
     if (camera->width_px == 0) {
       camera->width_px = img.width();
       camera->height_px = img.height();
@@ -130,6 +132,7 @@ Status WriteLightsJson(const LightCalibration& cal, const fs::path& path) {
                          {"outline_radius_px", s.outline.radius_px()},
                          {"outline_fit_rms_px", s.outline.fit_rms_px},
                          {"highlight_px", Vec(s.highlight_px)},
+                         {"highlight_method", s.highlight_fitted ? "skirt fit" : "centroid"},
                          {"sphere_centre_mm", Vec(s.centre_mm)},
                          {"highlight_point_mm", Vec(s.surface_mm)},
                          {"direction", Vec(s.direction)}});

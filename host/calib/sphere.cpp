@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 
 #include <Eigen/Dense>
 #include <opencv2/core.hpp>
@@ -30,21 +29,6 @@ double Median(std::vector<double> v) {
   return *mid;
 }
 
-// Median luminance over the ring inner_r ≤ ρ < outer_r around (cx, cy).
-double RingMedian(const ImageF& im, double cx, double cy, double inner_r, double outer_r) {
-  std::vector<double> v;
-  const int x0 = std::max(0, static_cast<int>(cx - outer_r));
-  const int x1 = std::min(im.width() - 1, static_cast<int>(cx + outer_r) + 1);
-  const int y0 = std::max(0, static_cast<int>(cy - outer_r));
-  const int y1 = std::min(im.height() - 1, static_cast<int>(cy + outer_r) + 1);
-  for (int y = y0; y <= y1; ++y) {
-    for (int x = x0; x <= x1; ++x) {
-      const double r = std::hypot(x - cx, y - cy);
-      if (r >= inner_r && r < outer_r) v.push_back(im.at(x, y));
-    }
-  }
-  return Median(std::move(v));
-}
 
 // Circle through points: algebraic fit (Kåsa 1976) as the start, then Gauss–Newton on the
 // geometric distances ρ_i − r, which removes the algebraic fit's bias on noisy arcs.
@@ -225,6 +209,21 @@ SphereOutline RobustFit(std::vector<Eigen::Vector2d> pts, bool ellipse, const Ei
 
 }  // namespace
 
+double RingMedian(const ImageF& im, double cx, double cy, double inner_r, double outer_r) {
+  std::vector<double> v;
+  const int x0 = std::max(0, static_cast<int>(cx - outer_r));
+  const int x1 = std::min(im.width() - 1, static_cast<int>(cx + outer_r) + 1);
+  const int y0 = std::max(0, static_cast<int>(cy - outer_r));
+  const int y1 = std::min(im.height() - 1, static_cast<int>(cy + outer_r) + 1);
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
+      const double r = std::hypot(x - cx, y - cy);
+      if (r >= inner_r && r < outer_r) v.push_back(im.at(x, y));
+    }
+  }
+  return Median(std::move(v));
+}
+
 imaging::ImageF Luminance(const imaging::ImageU16& frame, double white_level) {
   ImageF out(frame.width(), frame.height(), 1);
   const int ch = frame.channels();
@@ -312,101 +311,6 @@ Result<std::vector<SphereOutline>> DetectSpheres(const ImageF& im, bool fit_elli
     return a.centre_px.x() < b.centre_px.x();
   });
   return found;
-}
-
-Result<Highlight> FindHighlight(const ImageF& im, const SphereOutline& sphere,
-                                const SphereDetectOptions& options, const std::string& frame,
-                                int sphere_index) {
-  const std::string where = frame + " (sphere " + std::to_string(sphere_index + 1) + ")";
-  // Lamps are above the canvas, so their images lie where the normal tilts less than 45°
-  // from the view (ρ < R sin 45° ≈ 0.71 R, a little more in perspective): searching within
-  // 0.75 R keeps out most of the outer ring, which shows the lit card.
-  const double r = 0.75 * sphere.radius_px();
-  const Eigen::Vector2d c = sphere.centre_px;
-  const double disc = RingMedian(im, c.x(), c.y(), 0.0, 0.6 * sphere.radius_px());
-  const double outside = RingMedian(im, c.x(), c.y(), 1.2 * sphere.radius_px() + 2.0,
-                                    1.4 * sphere.radius_px() + 4.0);
-  const int x0 = std::max(0, static_cast<int>(c.x() - r)), x1 = std::min(im.width() - 1, static_cast<int>(c.x() + r) + 1);
-  const int y0 = std::max(0, static_cast<int>(c.y() - r)), y1 = std::min(im.height() - 1, static_cast<int>(c.y() + r) + 1);
-  double peak = -1.0;
-  for (int y = y0; y <= y1; ++y) {
-    for (int x = x0; x <= x1; ++x) {
-      if (std::hypot(x - c.x(), y - c.y()) < r) peak = std::max(peak, static_cast<double>(im.at(x, y)));
-    }
-  }
-  const double excess = peak - disc;
-  // A lamp seen in the mirror outshines the card it lights; the mirror's outer ring shows that
-  // card dimmed by the mirror's reflectance, so nothing at or below the card's level counts.
-  if (!(excess > options.min_highlight_contrast * std::max(outside - disc, 0.02)) ||
-      !(peak > outside)) {
-    return MakeError(ErrorCode::kNotFound,
-                     "no highlight on the sphere: is the lamp on, and is the sphere a mirror?",
-                     where);
-  }
-  // Blobs above half the peak excess, merged when within a pixel of each other.
-  const double half = std::max(disc + 0.5 * excess, outside);
-  cv::Mat mask = cv::Mat::zeros(y1 - y0 + 1, x1 - x0 + 1, CV_8U);
-  for (int y = y0; y <= y1; ++y) {
-    for (int x = x0; x <= x1; ++x) {
-      if (std::hypot(x - c.x(), y - c.y()) < r && im.at(x, y) > half) mask.at<uint8_t>(y - y0, x - x0) = 255;
-    }
-  }
-  cv::dilate(mask, mask, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8) - 1;
-  if (n > 1) {
-    std::vector<std::pair<double, Eigen::Vector2d>> blobs;  // (peak excess, position)
-    for (int k = 1; k <= n; ++k) {
-      double best = -1.0;
-      Eigen::Vector2d at(0.0, 0.0);
-      for (int y = y0; y <= y1; ++y) {
-        for (int x = x0; x <= x1; ++x) {
-          if (labels.at<int>(y - y0, x - x0) == k && im.at(x, y) - disc > best) {
-            best = im.at(x, y) - disc;
-            at = {x, y};
-          }
-        }
-      }
-      blobs.emplace_back(best, at);
-    }
-    std::sort(blobs.begin(), blobs.end(), [](auto& a, auto& b) { return a.first > b.first; });
-    if (blobs[1].first >= options.second_highlight_fraction * blobs[0].first) {
-      char msg[200];
-      std::snprintf(msg, sizeof msg,
-                    "two highlights on the sphere, at (%.0f, %.0f) and (%.0f, %.0f) px: a second "
-                    "lamp or a reflection is lit",
-                    blobs[0].second.x(), blobs[0].second.y(), blobs[1].second.x(),
-                    blobs[1].second.y());
-      return MakeError(ErrorCode::kInvalidArgument, msg, where);
-    }
-  }
-  // Weighted centroid of the main blob: weights are the luminance above the disc's own level
-  // (not above a threshold: cutting at a floor pulls the centroid of a spot a few pixels wide
-  // toward its brightest pixel, the "pixel locking" of thresholded centroids), inside the
-  // blob's box grown by 2 px so its skirt counts and other parts of the disc do not.
-  int main_label = 1;
-  for (int k = 2; k <= n; ++k) {
-    if (stats.at<int>(k, cv::CC_STAT_AREA) > stats.at<int>(main_label, cv::CC_STAT_AREA)) main_label = k;
-  }
-  const int bx0 = std::max(x0, x0 + stats.at<int>(main_label, cv::CC_STAT_LEFT) - 2);
-  const int by0 = std::max(y0, y0 + stats.at<int>(main_label, cv::CC_STAT_TOP) - 2);
-  const int bx1 = std::min(x1, bx0 + stats.at<int>(main_label, cv::CC_STAT_WIDTH) + 4);
-  const int by1 = std::min(y1, by0 + stats.at<int>(main_label, cv::CC_STAT_HEIGHT) + 4);
-  const double floor = disc;
-  double sw = 0.0, sx = 0.0, sy = 0.0;
-  Highlight h;
-  for (int y = by0; y <= by1; ++y) {
-    for (int x = bx0; x <= bx1; ++x) {
-      if (std::hypot(x - c.x(), y - c.y()) >= r) continue;
-      const double w = im.at(x, y) - floor;
-      if (w <= 0.0) continue;
-      sw += w, sx += w * x, sy += w * y;
-      if (im.at(x, y) > half) ++h.pixels;
-    }
-  }
-  h.centre_px = {sx / sw, sy / sw};
-  h.peak = peak;
-  return h;
 }
 
 }  // namespace impasto::calib

@@ -40,16 +40,31 @@ Result<std::vector<SphereOutline>> DetectSpheres(const imaging::ImageF& luminanc
                                                  const SphereDetectOptions& options,
                                                  const std::string& frame);
 
+// Median luminance over the ring inner_r ≤ ρ < outer_r around (cx, cy) (0 when empty).
+double RingMedian(const imaging::ImageF& luminance, double cx, double cy, double inner_r,
+                  double outer_r);
+
+// The lowest luminance (as Luminance() scales it) of a pixel with any channel at or above
+// `white_level`; 1 when nothing clips.  Below it no channel of a pixel of that colour is
+// clipped, so a highlight's skirt there is a true measurement (highlight.cpp).
+double ClipLuminance(const imaging::ImageU16& frame, double white_level);
+
 struct Highlight {
-  Eigen::Vector2d centre_px{0.0, 0.0};  // intensity-weighted centroid, sub-pixel
-  double peak = 0.0;                    // luminance at the brightest pixel
-  int pixels = 0;                       // pixels above half the peak excess
+  // The lamp centre's image, sub-pixel: the centre of the log-quadratic fitted to the
+  // highlight's unclipped skirt, or the intensity-weighted centroid when no fit is possible.
+  Eigen::Vector2d centre_px{0.0, 0.0};
+  Eigen::Vector2d centroid_px{0.0, 0.0};  // the intensity-weighted centroid, always
+  bool fitted = false;                    // whether centre_px comes from the skirt fit
+  int fit_pixels = 0;                     // skirt pixels the fit used
+  double peak = 0.0;                      // luminance at the brightest pixel
+  int pixels = 0;                         // pixels above half the peak excess
 };
 
-// The lamp's highlight on one sphere.  Errors name the frame and the sphere: no highlight
+// The lamp's highlight on one sphere.  `clip_luminance` (ClipLuminance of the frame) bounds
+// the pixels the skirt fit may use.  Errors name the frame and the sphere: no highlight
 // (kNotFound), two highlights (kInvalidArgument, with both positions).
 Result<Highlight> FindHighlight(const imaging::ImageF& luminance, const SphereOutline& sphere,
                                 const SphereDetectOptions& options, const std::string& frame,
-                                int sphere_index);
+                                int sphere_index, double clip_luminance = 1.0);
 
 }  // namespace impasto::calib

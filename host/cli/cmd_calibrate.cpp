@@ -41,7 +41,18 @@ Status RunLights(const LightsArgs& a) {
   opt.sphere_base_z_mm = a.sphere_base_z_mm;
   opt.min_ray_angle_deg = a.min_ray_angle_deg;
   IMPASTO_ASSIGN_OR_RETURN(auto frames, calib::ReadLightFrames(a.images, a.white_level, &opt.camera));
+  if (!(opt.camera.pixel_pitch_mm > 0.0)) {  // a stack directory supplies it; loose images not
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "the pixel pitch on the canvas is needed (" + a.images +
+                         " holds no stack manifest to take it from)",
+                     "--pixel-pitch-mm");
+  }
   IMPASTO_ASSIGN_OR_RETURN(auto cal, calib::CalibrateLights(frames, opt));
+  if (const fs::path parent = fs::path(a.out).parent_path(); !parent.empty()) {
+    std::error_code ec;
+    fs::create_directories(parent, ec);
+    if (ec) return MakeError(ErrorCode::kIo, "cannot create the directory: " + ec.message(), parent.string());
+  }
   IMPASTO_RETURN_IF_ERROR(calib::WriteLightsJson(cal, a.out));
   // The .lp beside it, one line per lamp, named by the lamp's first frame (as RTI tools
   // expect: the .lp lists the images of a capture).
@@ -206,7 +217,7 @@ void Register_calibrate(CLI::App& app, CommandContext& ctx) {
   lights->add_option("--images", la->images, "directory of lamp frames (<lamp>.png, <lamp>@<k>.png)")->required();
   lights->add_option("--out", la->out, "light file (.json); the .lp is written beside it")->required();
   lights->add_option("--sphere-diameter-mm", la->sphere_diameter_mm, "mirror sphere diameter (default 25.4)");
-  lights->add_option("--pixel-pitch-mm", la->pixel_pitch_mm, "size of a pixel on the canvas")->required();
+  lights->add_option("--pixel-pitch-mm", la->pixel_pitch_mm, "size of a pixel on the canvas (a stack directory gives it)");
   lights->add_option("--camera-distance-mm", la->camera_distance_mm, "lens above the canvas (0 = orthographic)");
   lights->add_option("--sphere-base-z-mm", la->sphere_base_z_mm, "orthographic: height the spheres rest on");
   lights->add_option("--white-level", la->white_level, "code value of clipping (default 65535)");

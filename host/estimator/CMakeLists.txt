@@ -32,6 +32,14 @@ impasto_library(impasto_estimator
        TBB::tbb
   PRIVATE_DEPS nlohmann_json::nlohmann_json)
 
+# The fast path's AVX-512/AVX2 clones have FMA, and GCC contracts a·b + c into it by default
+# even in ISO C++ mode; the scalar path (baseline x86-64) has none.  Off, both round alike
+# and the fast path reproduces the scalar path's bits (fast_pass.cpp, fast_pass_test.cpp).
+# -fno-math-errno: std::sqrt of a negative would set errno, a branch that stops the loops
+# from vectorising; the value (NaN) is the same, and the pixel goes to the scalar path.
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/fast_pass.cpp ${CMAKE_CURRENT_SOURCE_DIR}/fast_select.cpp PROPERTIES
+                            COMPILE_OPTIONS "-ffp-contract=off;-fno-math-errno")
+
 if(estimator_tests)
   impasto_test(impasto_estimator_test
     SOURCES ${estimator_tests}

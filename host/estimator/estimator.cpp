@@ -185,7 +185,12 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
   report.SetModel(model, camera.name, camera_note, illuminant_name, basis.source);
   report.SetOptions(options);
   report.AddTiming("total_ms", MsSince(t_start));
-  result.report_json = report.Json();
+  // The vectorised paths' shares (PassCounts::fast_path, fast_selection), added here until
+  // ReportBuilder::SetCounts (estimator_report.cpp, not this file's owner) lists them.
+  nlohmann::json report_json = nlohmann::json::parse(report.Json());
+  report_json["counts"]["fast_path"] = counts.fast_path;
+  report_json["counts"]["fast_selection"] = counts.fast_selection;
+  result.report_json = report_json.dump(2);
   ar.estimator_json = result.report_json;
   return result;
 }

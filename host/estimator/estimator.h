@@ -49,6 +49,8 @@ struct EstimatorOptions {
   double saturation_fraction = 0.98;  // raw ≥ this × white_level is clipped
   double noise_floor_codes = -1.0;    // (I − dark) below this is shadow; < 0: 5√2 σ_read of dark
   int specular_max_pixels = 4'000'000;  // the lobe fit samples a grid of at most this many
+  bool scalar_pass = false;  // benchmarks/tests only: every pixel through the scalar path, no
+                             // vectorised fast path or selection (fast_pass.h; same results)
 };
 
 // Per-pixel quality planes beside the archive (issue 3 §3).

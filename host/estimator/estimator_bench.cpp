@@ -10,6 +10,7 @@
 #include <cstring>
 #include <ctime>
 #include <fstream>
+#include <memory>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -119,16 +120,31 @@ double PeakRssBytes() {
   return 0.0;
 }
 
+// One synthetic stack at a time is kept between cases (24 MP: 2.7 GB, ~10 s to render).
+const Stack& CachedStack(int w, int h) {
+  static std::unique_ptr<Stack> stack;
+  if (!stack || stack->frames.front().image.width() != w || stack->frames.front().image.height() != h) {
+    stack.reset();
+    stack = std::make_unique<Stack>(Synthesise(w, h));
+  }
+  return *stack;
+}
+
+// {width, height, threads, scalar}: scalar = 1 forces every pixel through the scalar path
+// (EstimatorOptions::scalar_pass), so the fast path's speed-up is measured in the same run.
 void BM_PhotometricPass(benchmark::State& state) {
   const int w = static_cast<int>(state.range(0));
   const int h = static_cast<int>(state.range(1));
-  const Stack stack = Synthesise(w, h);
+  const Stack& stack = CachedStack(w, h);
   EstimatorOptions opt;
   opt.fit_specular = false;
   opt.threads = static_cast<int>(state.range(2));
+  opt.scalar_pass = state.range(3) != 0;
   double pass_ms = 0.0;
   double cpu_s = 0.0;
   double bounded_fraction = 0.0;
+  double fast_fraction = 0.0;
+  double select_fraction = 0.0;
   for (auto _ : state) {
     // Process CPU time around the whole Estimate (pass + model set-up): on a loaded shared
     // machine wall time says little, CPU-seconds per megapixel is what the pass costs.
@@ -142,6 +158,8 @@ void BM_PhotometricPass(benchmark::State& state) {
     const auto j = nlohmann::json::parse(r->report_json);
     pass_ms = j["timings_ms"]["photometric_pass_ms"].get<double>();
     bounded_fraction = j["counts"]["bounded_reflectance"].get<double>() / (static_cast<double>(w) * h);
+    fast_fraction = j["counts"]["fast_path"].get<double>() / (static_cast<double>(w) * h);
+    select_fraction = j["counts"]["fast_selection"].get<double>() / (static_cast<double>(w) * h);
     state.SetIterationTime(pass_ms / 1000.0);
     benchmark::DoNotOptimize(r->archive.normal_x.data());
   }
@@ -149,14 +167,59 @@ void BM_PhotometricPass(benchmark::State& state) {
   state.counters["MP"] = mp;
   state.counters["MP_per_s"] = benchmark::Counter(mp * state.iterations(), benchmark::Counter::kIsRate);
   state.counters["MP_per_cpu_s"] = mp * static_cast<double>(state.iterations()) / cpu_s;
+  state.counters["cpu_ms"] = 1e3 * cpu_s / static_cast<double>(state.iterations());
+  state.counters["fast_frac"] = fast_fraction;      // all lights kept (fast_pass.cpp)
+  state.counters["select_frac"] = select_fraction;  // lights dropped, vectorised (fast_select.cpp)
   state.counters["bounded_frac"] = bounded_fraction;
   state.counters["stack_GB"] = StackBytes(stack) / 1e9;
   state.counters["peak_over_stack"] = PeakRssBytes() / StackBytes(stack);
 }
-// {width, height, threads}; UseManualTime: the pass as timed inside Estimate (flat-field,
-// selection, normals, reflectance), without output allocation and the H model set-up.
-BENCHMARK(BM_PhotometricPass)->Args({1000, 1000, 1})->Args({1000, 1000, 2})->UseManualTime()->Unit(benchmark::kMillisecond);
-BENCHMARK(BM_PhotometricPass)->Args({6000, 4000, 2})->UseManualTime()->Iterations(3)->Unit(benchmark::kMillisecond);
+// UseManualTime: the pass as timed inside Estimate (flat-field, selection, normals,
+// reflectance), without output allocation and the H model set-up.  Scalar (…/1) beside fast (…/0).
+BENCHMARK(BM_PhotometricPass)
+    ->ArgsProduct({{1000}, {1000}, {1, 2}, {0, 1}})
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotometricPass)
+    ->ArgsProduct({{6000}, {4000}, {1, 2}, {0}})
+    ->UseManualTime()
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_PhotometricPass)
+    ->ArgsProduct({{6000}, {4000}, {1, 2}, {1}})
+    ->UseManualTime()
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
+
+// Task 3 of the speed issue: with the pass fast, do the specular candidate collection (inside
+// the pass), the lobe fit and the refinement dominate?  {width, height, threads}; the stage
+// timings of one Estimate with fit_specular and refine_normals_with_specular on.
+void BM_EstimateWithSpecular(benchmark::State& state) {
+  const int w = static_cast<int>(state.range(0));
+  const int h = static_cast<int>(state.range(1));
+  const Stack& stack = CachedStack(w, h);
+  EstimatorOptions opt;
+  opt.threads = static_cast<int>(state.range(2));
+  opt.refine_normals_with_specular = true;
+  for (auto _ : state) {
+    const double cpu0 = ProcessCpuSeconds();
+    auto r = impasto::estimator::Estimate(stack, opt);
+    state.counters["cpu_ms"] = 1e3 * (ProcessCpuSeconds() - cpu0);
+    if (!r.ok()) {
+      state.SkipWithError(r.error().ToString().c_str());
+      return;
+    }
+    const auto j = nlohmann::json::parse(r->report_json);
+    const auto& t = j["timings_ms"];
+    state.counters["candidates"] = j["specular"].value("candidates", 0.0);
+    state.SetIterationTime(t["total_ms"].get<double>() / 1000.0);
+    state.counters["pass_ms"] = t["photometric_pass_ms"].get<double>();
+    state.counters["spec_fit_ms"] = t.value("specular_fit_ms", 0.0);
+    state.counters["refine_ms"] = t.value("specular_refine_ms", 0.0);
+    state.counters["lobe"] = r->archive.specular.present ? 1.0 : 0.0;
+  }
+}
+BENCHMARK(BM_EstimateWithSpecular)->Args({6000, 4000, 2})->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond);
 
 int Dump(const char* dir) {
   const int w = 256, h = 256;

@@ -2,6 +2,7 @@
 #include "estimator/evaluate.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <map>
 
@@ -67,24 +68,52 @@ Result<NormalErrors> CompareNormals(const archive::Archive& a, const imaging::Im
   return e;
 }
 
+double ReflectanceDeltaE00(const spectral::Spectrum& a, const spectral::Spectrum& b,
+                           const spectral::Spectrum& illuminant, const spectral::Cmfs& cmfs) {
+  const spectral::Xyz white = spectral::WhitePoint(illuminant, cmfs);
+  return spectral::DeltaE2000(spectral::XyzToLab(spectral::ReflectanceToXyz(a, illuminant, cmfs), white),
+                              spectral::XyzToLab(spectral::ReflectanceToXyz(b, illuminant, cmfs), white));
+}
+
 Result<SpectralErrors> CompareSpectra(const archive::Archive& a, const TruthSpectrumAt& truth,
                                       const spectral::Spectrum& capture, int64_t max_samples) {
   IMPASTO_ASSIGN_OR_RETURN(spectral::Cmfs cmfs, spectral::LoadObserver());
-  IMPASTO_ASSIGN_OR_RETURN(spectral::Spectrum d65, spectral::LoadIlluminant("D65"));
+  // The viewing illuminants, in the order of `sums` below: the capture lamp, then the three
+  // the issue names (D65 daylight, A tungsten, FL11 three-band fluorescent).
+  struct View {
+    spectral::Spectrum spd;
+    spectral::Xyz white;
+  };
+  std::array<View, 4> views;
+  views[0].spd = capture;
+  const std::array<const char*, 3> names{"D65", "A", "FL11"};
+  for (size_t i = 0; i < names.size(); ++i) {
+    IMPASTO_ASSIGN_OR_RETURN(views[i + 1].spd, spectral::LoadIlluminant(names[i]));
+  }
+  // Checked before WhitePoint, which treats a zero ∫E ȳ as a caller bug: only the capture
+  // SPD (read from the archive) can be zero; the library's tables are not.
+  const double seen = spectral::Integrate(capture, cmfs.y);
+  if (!(seen > 0.0) || !std::isfinite(seen)) {
+    return MakeError(ErrorCode::kInvalidArgument, "the capture illuminant has no energy the observer sees",
+                     "capture_illuminant_spd");
+  }
+  for (View& v : views) v.white = spectral::WhitePoint(v.spd, cmfs);
+  const auto lab = [&cmfs](const spectral::Spectrum& r, const View& v) {
+    return spectral::XyzToLab(spectral::ReflectanceToXyz(r, v.spd, cmfs), v.white);
+  };
   Basis basis;
   basis.functions = a.basis;
-  const spectral::Xyz white_cap = spectral::WhitePoint(capture, cmfs);
-  const spectral::Xyz white_d65 = spectral::WhitePoint(d65, cmfs);
   const double pixels = static_cast<double>(a.width()) * a.height();
   const int step = std::max(1, static_cast<int>(std::ceil(std::sqrt(pixels / std::max<int64_t>(1, max_samples)))));
   // The truth is piecewise constant (regions): cache what depends on it alone.
   struct TruthCache {
     double projection_rmse;
-    spectral::Lab lab_cap, lab_d65;
+    std::array<spectral::Lab, 4> lab;
   };
   std::map<const spectral::Spectrum*, TruthCache> cache;
   SpectralErrors e;
-  double s_rmse = 0.0, s_proj = 0.0, s_cap = 0.0, s_d65 = 0.0;
+  double s_rmse = 0.0, s_proj = 0.0;
+  std::array<double, 4> sums{};
   for (int y = 0; y < a.height(); y += step) {
     for (int x = 0; x < a.width(); x += step) {
       if (a.confidence.at(x, y) <= 0.0f) continue;
@@ -94,8 +123,7 @@ Result<SpectralErrors> CompareSpectra(const archive::Archive& a, const TruthSpec
       if (it == cache.end()) {
         TruthCache c;
         c.projection_rmse = Rmse(*t, Reconstruct(basis, ProjectOntoBasis(basis, *t)));
-        c.lab_cap = spectral::XyzToLab(spectral::ReflectanceToXyz(*t, capture, cmfs), white_cap);
-        c.lab_d65 = spectral::XyzToLab(spectral::ReflectanceToXyz(*t, d65, cmfs), white_d65);
+        for (size_t i = 0; i < views.size(); ++i) c.lab[i] = lab(*t, views[i]);
         it = cache.emplace(t, c).first;
       }
       const std::array<double, 3> sigma{a.coefficients[0].at(x, y), a.coefficients[1].at(x, y),
@@ -103,10 +131,9 @@ Result<SpectralErrors> CompareSpectra(const archive::Archive& a, const TruthSpec
       const spectral::Spectrum est = Reconstruct(basis, sigma);
       s_rmse += Rmse(*t, est);
       s_proj += it->second.projection_rmse;
-      s_cap += spectral::DeltaE2000(spectral::XyzToLab(spectral::ReflectanceToXyz(est, capture, cmfs), white_cap),
-                                    it->second.lab_cap);
-      s_d65 += spectral::DeltaE2000(spectral::XyzToLab(spectral::ReflectanceToXyz(est, d65, cmfs), white_d65),
-                                    it->second.lab_d65);
+      for (size_t i = 0; i < views.size(); ++i) {
+        sums[i] += spectral::DeltaE2000(lab(est, views[i]), it->second.lab[i]);
+      }
       ++e.evaluated;
     }
   }
@@ -115,8 +142,10 @@ Result<SpectralErrors> CompareSpectra(const archive::Archive& a, const TruthSpec
     e.mean_rmse = s_rmse / n;
     e.mean_projection_rmse = s_proj / n;
     e.rmse_ratio = e.mean_projection_rmse > 0.0 ? e.mean_rmse / e.mean_projection_rmse : 0.0;
-    e.mean_de00_capture = s_cap / n;
-    e.mean_de00_d65 = s_d65 / n;
+    e.mean_de00_capture = sums[0] / n;
+    e.mean_de00_d65 = sums[1] / n;
+    e.mean_de00_a = sums[2] / n;
+    e.mean_de00_fl11 = sums[3] / n;
   }
   return e;
 }

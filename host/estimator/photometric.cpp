@@ -4,20 +4,17 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include <tbb/combinable.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "estimator/fast_pass.h"
 #include "estimator/selection.h"
 
 namespace impasto::estimator {
-
-namespace {
-
-
-}  // namespace
 
 void FillTile(const FlatFieldSetup& s, double cx, double cy, TileConstants& t) {
   s.DirectionsAt(cx, cy, t.directions);
@@ -92,6 +89,20 @@ void LoadSamples(const FlatFieldSetup& s, const SelectionParams& p, const TileCo
   }
 }
 
+namespace {
+
+// Pixel i of a fast-path block with every sample usable, as LoadSamples would give it.
+void CopySamples(const FastBlock& b, int i, int lights, PixelSamples& ps) {
+  for (int j = 0; j < lights; ++j) {
+    for (int c = 0; c < 3; ++c) ps.f[j][c] = b.f[j][c][i];
+    ps.mean[j] = b.mean[j][i];
+    ps.g[j] = b.g[j][i];
+    ps.saturated[j] = ps.unusable[j] = ps.below_floor[j] = false;
+  }
+}
+
+}  // namespace
+
 bool InMask(const FlatFieldSetup& s, int x, int y) {
   if (!s.mask) return true;
   const size_t pix = static_cast<size_t>(y) * static_cast<size_t>(s.width) + static_cast<size_t>(x);
@@ -110,6 +121,7 @@ SelectionParams ResolveSelection(const EstimatorOptions& o) {
   p.outlier_fraction = static_cast<float>(o.outlier_fraction);
   p.highlight_fraction = static_cast<float>(o.highlight_fraction);
   p.specular_cone_drops = std::max(0, o.specular_cone_drops);
+  p.fast_path = !o.scalar_pass;
   p.specular_cone_cos = o.selection == Selection::kRobust && o.specular_cone_deg > 0.0
                             ? static_cast<float>(std::cos(o.specular_cone_deg * M_PI / 180.0))
                             : 1.0f;
@@ -160,9 +172,15 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
   TileConstants global_tile;
   if (!s.near_lights) FillTile(s, 0.5 * s.width, 0.5 * s.height, global_tile);
 
+  // Distant lamps: the eager cache flattened for the vectorised selection (fast_select.cpp).
+  FastSelectionTable selection_table;
+  if (!s.near_lights) BuildFastSelectionTable(s, params, shared_solver, selection_table);
+
   tbb::enumerable_thread_specific<SubsetSolver> local_solvers(
       [&] { return SubsetSolver(s.centre_directions, SubsetSolver::Fill::kLazy); });
-  tbb::enumerable_thread_specific<std::vector<SpecularCandidate>> local_candidates;
+  // One candidate list per band: concatenated in band order they are sorted by (y, x) without
+  // a global sort (which cost ~0.3 s single-threaded for 2.7 M candidates at 24 MP).
+  std::vector<std::vector<SpecularCandidate>> band_candidates(out.candidates ? static_cast<size_t>((s.height + s.tile_px - 1) / s.tile_px) : 0);
   tbb::combinable<PassCounts> counts;
   const int band_rows = s.tile_px;
   const int bands = (s.height + band_rows - 1) / band_rows;
@@ -170,12 +188,19 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
   auto run_band = [&](int band) {
     SubsetSolver* solver = per_thread_solver ? &local_solvers.local()
                                              : const_cast<SubsetSolver*>(&shared_solver);
-    auto& cands = local_candidates.local();
+    std::vector<SpecularCandidate> no_candidates;
+    auto& cands = out.candidates ? band_candidates[static_cast<size_t>(band)] : no_candidates;
     PassCounts& pc = counts.local();
     PixelSamples ps;
     TileConstants tile_storage;
+    FastPathTile fast;
+    std::unique_ptr<FastBlock> block;
     const int y0 = band * band_rows;
     const int y1 = std::min(s.height, y0 + band_rows);
+    if (out.candidates) {  // at most one per grid pixel of the band: no regrowth
+      const int st = out.specular_stride;
+      cands.reserve(static_cast<size_t>((band_rows + st - 1) / st) * static_cast<size_t>((s.width + st - 1) / st));
+    }
     const int tile_cols = s.near_lights ? s.tile_px : s.width;
     for (int x0 = 0; x0 < s.width; x0 += tile_cols) {
       const int x1 = std::min(s.width, x0 + tile_cols);
@@ -185,6 +210,8 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
         solver->Reset(tile_storage.directions);
         tile = &tile_storage;
       }
+      PrepareFastPathTile(s, params, refl, *tile, *solver, fast);
+      if (fast.enabled && !block) block = std::make_unique<FastBlock>();
       for (int y = y0; y < y1; ++y) {
         // Outputs are written straight into the archive and quality planes through row
         // pointers (no per-pixel index arithmetic or temporaries).
@@ -199,31 +226,7 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
         uint8_t* flags_row = q.flags.row(y);
         float* rho_row = out.rho_prime ? out.rho_prime->row(y) : nullptr;
         const bool spec_row = out.specular_normals && y % out.specular_stride == 0;
-        for (int x = x0; x < x1; ++x) {
-          PixelResult r;
-          if (InMask(s, x, y)) {
-            LoadSamples(s, params, *tile, x, y, ps);
-            SolvePixel(params, tile->directions, s.lights, *solver, ps, r);
-            SolveReflectance(params, tile->directions, s.lights, refl, ps, r);
-            ++pc.pixels;
-            pc.invalid += r.valid ? 0 : 1;
-            pc.saturated += (r.flags & kFlagSaturated) ? 1 : 0;
-            pc.shadowed += (r.flags & kFlagShadow) ? 1 : 0;
-            pc.highlight += (r.flags & kFlagHighlight) ? 1 : 0;
-            pc.bounded_reflectance += r.bounded ? 1 : 0;
-            pc.kept_sum += r.kept;
-            if (out.candidates && r.valid && x % out.specular_stride == 0 &&
-                y % out.specular_stride == 0) {
-              SpecularCandidate c;
-              if (ExtractHighlight(tile->directions, s.lights, refl, ps, r, out.candidate_floor, c)) {
-                c.x = x / out.specular_stride;
-                c.y = y / out.specular_stride;
-                cands.push_back(c);
-              }
-            }
-          } else {
-            r.flags = kFlagInvalid;
-          }
+        auto write = [&](int x, const PixelResult& r) {
           nx_row[x] = r.n[0];
           ny_row[x] = r.n[1];
           s0_row[x] = r.sigma[0];
@@ -240,8 +243,109 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
             for (int c = 0; c < 3; ++c)
               out.specular_normals->at(x / out.specular_stride, y / out.specular_stride, c) = r.n[c];
           }
+        };
+        auto candidate = [&](int x, const PixelSamples& samples, const PixelResult& r) {
+          if (out.candidates && r.valid && x % out.specular_stride == 0 && y % out.specular_stride == 0) {
+            SpecularCandidate c;
+            if (ExtractHighlight(tile->directions, s.lights, refl, samples, r, out.candidate_floor, c)) {
+              c.x = x / out.specular_stride;
+              c.y = y / out.specular_stride;
+              cands.push_back(c);
+            }
+          }
+        };
+        // The scalar path: every pixel the fast path did not finish (or all of them); `loaded`:
+        // ps already holds this pixel's samples.
+        auto scalar_pixel = [&](int x, bool loaded) {
+          PixelResult r;
+          if (loaded || InMask(s, x, y)) {
+            if (!loaded) LoadSamples(s, params, *tile, x, y, ps);
+            SolvePixel(params, tile->directions, s.lights, *solver, ps, r);
+            SolveReflectance(params, tile->directions, s.lights, refl, ps, r);
+            ++pc.pixels;
+            pc.invalid += r.valid ? 0 : 1;
+            pc.saturated += (r.flags & kFlagSaturated) ? 1 : 0;
+            pc.shadowed += (r.flags & kFlagShadow) ? 1 : 0;
+            pc.highlight += (r.flags & kFlagHighlight) ? 1 : 0;
+            pc.bounded_reflectance += r.bounded ? 1 : 0;
+            pc.kept_sum += r.kept;
+            candidate(x, ps, r);
+          } else {
+            r.flags = kFlagInvalid;
+          }
+          write(x, r);
+        };
+        if (!fast.enabled) {
+          for (int x = x0; x < x1; ++x) scalar_pixel(x, false);
+          continue;
+        }
+        for (int xb = x0; xb < x1; xb += kFastBlock) {
+          const int n = std::min(kFastBlock, x1 - xb);
+          RunFastBlock(s, fast, xb, n, y, *block);
+          if (selection_table.enabled) RunSelectionBlock(fast, selection_table, n, *block);
+          const FastBlock& b = *block;
+          // Plain (vectorised) stores of every pixel of the block: right for those the fast
+          // path finished (all lights kept, no flag) or the selection finished; the scalar
+          // path below overwrites the others.
+          const int32_t lights = s.lights;
+          const float clean_cond = fast.reported_sqrt_cond;
+          for (int i = 0; i < n; ++i) {
+            const int x = xb + i;
+            nx_row[x] = b.n[0][i];
+            ny_row[x] = b.n[1][i];
+            s0_row[x] = b.sigma[0][i];
+            s1_row[x] = b.sigma[1][i];
+            s2_row[x] = b.sigma[2][i];
+            conf_row[x] = b.q[i];
+            kept_row[x] = static_cast<uint8_t>(b.clean[i] ? lights : b.kept[i]);
+            flags_row[x] = static_cast<uint8_t>(b.clean[i] ? 0 : b.flags[i]);
+            cond_row[x] = b.clean[i] ? clean_cond : b.sqrt_cond[i];
+          }
+          const bool extras = rho_row || spec_row || out.candidates;
+          for (int i = 0; i < n; ++i) {
+            const int x = xb + i;
+            if (!b.clean[i] && !b.selected[i]) {
+              if (b.samples_ok[i]) CopySamples(b, i, s.lights, ps);
+              scalar_pixel(x, b.samples_ok[i] != 0);
+              continue;
+            }
+            ++pc.pixels;
+            if (b.clean[i]) {
+              ++pc.fast_path;
+              pc.kept_sum += lights;
+            } else {  // lights dropped by the cone or residual step (fast_select.cpp)
+              ++pc.fast_selection;
+              pc.shadowed += (b.flags[i] & kFlagShadow) ? 1 : 0;
+              pc.highlight += (b.flags[i] & kFlagHighlight) ? 1 : 0;
+              pc.kept_sum += b.kept[i];
+            }
+            if (!extras) continue;
+            PixelResult r;
+            for (int c = 0; c < 3; ++c) {
+              r.n[c] = b.n[c][i];
+              r.rho[c] = b.rho[c][i];
+              r.sigma[c] = b.sigma[c][i];
+            }
+            r.q = b.q[i];
+            r.kept = kept_row[x];
+            r.flags = flags_row[x];
+            r.sqrt_cond = cond_row[x];
+            r.valid = true;
+            write(x, r);
+            if (out.candidates && x % out.specular_stride == 0 && y % out.specular_stride == 0) {
+              CopySamples(b, i, s.lights, ps);
+              candidate(x, ps, r);
+            }
+          }
         }
       }
+    }
+    // Thread scheduling must not change the fit: (y, x) order.  Distant lamps already give it
+    // (rows in order); near lamps walk the band tile by tile.
+    if (s.near_lights) {
+      std::sort(cands.begin(), cands.end(), [](const SpecularCandidate& a, const SpecularCandidate& b) {
+        return a.y != b.y ? a.y < b.y : a.x < b.x;
+      });
     }
   };
 
@@ -260,15 +364,15 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
     total.shadowed += c.shadowed;
     total.highlight += c.highlight;
     total.bounded_reflectance += c.bounded_reflectance;
+    total.fast_path += c.fast_path;
+    total.fast_selection += c.fast_selection;
     total.kept_sum += c.kept_sum;
   });
   if (out.candidates) {
-    for (auto& v : local_candidates) out.candidates->insert(out.candidates->end(), v.begin(), v.end());
-    // Thread scheduling must not change the fit: a fixed order.
-    std::sort(out.candidates->begin(), out.candidates->end(),
-              [](const SpecularCandidate& a, const SpecularCandidate& b) {
-                return a.y != b.y ? a.y < b.y : a.x < b.x;
-              });
+    size_t total_candidates = out.candidates->size();
+    for (const auto& v : band_candidates) total_candidates += v.size();
+    out.candidates->reserve(total_candidates);
+    for (auto& v : band_candidates) out.candidates->insert(out.candidates->end(), v.begin(), v.end());
   }
   return total;
 }

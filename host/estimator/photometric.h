@@ -79,6 +79,7 @@ struct SelectionParams {
   float specular_cone_cos = 1.0f;  // cos of the half-vector cone of model-based rejection (1 = off)
   int specular_cone_drops = 1;      // model-based rejections per pixel at most
   float min_cos_reflectance = 0.05f;  // eq. (6) divides by cos θ: skip grazing samples
+  bool fast_path = true;  // clean pixels through fast_pass.h (false: EstimatorOptions::scalar_pass)
 };
 SelectionParams ResolveSelection(const EstimatorOptions& options);
 
@@ -122,6 +123,8 @@ struct PassCounts {
   int64_t shadowed = 0;
   int64_t highlight = 0;
   int64_t bounded_reflectance = 0;  // pixels whose σ needed the bounded solve
+  int64_t fast_path = 0;   // pixels finished by the clean-pixel fast path (fast_pass.h)
+  int64_t fast_selection = 0;  // pixels whose lights the vectorised selection dropped (fast_select.cpp)
   double kept_sum = 0.0;
 };
 

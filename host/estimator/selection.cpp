@@ -8,20 +8,6 @@ namespace impasto::estimator {
 
 namespace {
 
-// A light whose leave-one-out leverage 1 − h_jj is below this is the only one pinning a
-// direction of LᵀL: its residual says nothing (it is fitted exactly).
-constexpr float kMinOneMinusHat = 1e-3f;
-// Planes stay finite: rank-deficient subsets report this instead of ∞.
-constexpr float kMaxReportedSqrtCond = 1e6f;
-// Model-based highlight rejection needs a leave-one-out excess of at least 0.5 % of the
-// albedo (above 16-bit quantisation) before it drops a sample.  Measured on DiLiGenT: 2 %
-// loses most of the gain (ball median 2.21° instead of 1.87°), 0.5 % keeps it.
-constexpr float kConeMinFraction = 0.005f;
-// A normal this far below the image plane is not a fit of a visible surface.
-constexpr float kMinNormalZ = -0.2f;
-// The reflectance pre-check stays this far inside the model's bounds (see SolveReflectance).
-constexpr float kBoundCheckMargin = 1e-4f;
-
 inline uint32_t MaskOf(const uint8_t* kept, int lights) {
   if (lights > kMaxCachedLights) return 0;
   uint32_t m = 0;

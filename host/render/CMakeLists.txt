@@ -14,9 +14,27 @@ impasto_library(impasto_render
     predict.cpp
     view.cpp
     response.cpp
+    fast_encode.cpp
+    fast_gather.cpp
+    fast_prepare.cpp
+    fast_ortho.cpp
+    fast_view.cpp
     render.cpp
   DEPS impasto_common impasto_spectral impasto_imaging Eigen3::Eigen TBB::tbb
        OpenImageIO::OpenImageIO)
+# The fused fast path's row loops (fast_simd.h): without -fno-trapping-math GCC will not
+# if-convert a float conversion or a table load under a select, and leaves the loop scalar
+# (the flag only lets the compiler ignore FP exception flags, which no project code reads);
+# -fno-math-errno lets it inline a vector square root (sqrt never sets errno on the sums of
+# squares it is given).  No -march: the wide code is picked at run time.
+set_source_files_properties(fast_encode.cpp fast_gather.cpp fast_ortho.cpp fast_view.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno")
+# The gather must round as Canvas::Sample does in the baseline build, so its AVX2/AVX-512
+# clones may not fuse a·b + c into one FMA: its float normals are then bit-identical to
+# Sample's whatever the CPU (fast_kernel_test.cpp).  The shading (fast_ortho.cpp) keeps
+# GCC's default contraction: FMAs halve its polynomial work.
+set_source_files_properties(fast_gather.cpp PROPERTIES
+  COMPILE_OPTIONS "-fno-trapping-math;-fno-math-errno;-ffp-contract=off")
 # The archive library is written in parallel; link it when it exists.
 if(TARGET impasto_archive)
   target_link_libraries(impasto_render PUBLIC impasto_archive)
@@ -31,6 +49,7 @@ impasto_test(impasto_render_test
     sim_match_test.cpp
     ptm_test.cpp
     bad_input_test.cpp
+    fast_kernel_test.cpp
   DEPS impasto_render
   TIMEOUT 60)
 # The simulator (added after render, host/CMakeLists.txt) is linked once every folder is

@@ -109,17 +109,19 @@ namespace impasto::render {
 
 // arccos on [0, 1] by Abramowitz & Stegun (1964) eq. 4.4.46: acos x = √(1−x) Σ a_k x^k with
 // |error| ≤ 2e-8 rad (2.18e-8 measured, at x = 0).  Used only where n·q ≥ 0 is guaranteed
-// (lit and visible: q ∝ l + v).
+// (lit and visible: q ∝ l + v).  AcosPolynomial is the sum, for x already in [0, 1]: the
+// renderer's vector kernel uses φ² = (1 − x) · sum² and so needs no square root.
+inline double AcosPolynomial(double x) {
+  return 1.5707963050 +
+         x * (-0.2145988016 +
+              x * (0.0889789874 +
+                   x * (-0.0501743046 +
+                        x * (0.0308918810 +
+                             x * (-0.0170881256 + x * (0.0066700901 + x * -0.0012624911))))));
+}
 inline double AcosUnitInterval(double x) {
   x = std::clamp(x, 0.0, 1.0);
-  const double p =
-      1.5707963050 +
-      x * (-0.2145988016 +
-           x * (0.0889789874 +
-                x * (-0.0501743046 +
-                     x * (0.0308918810 + x * (-0.0170881256 + x * (0.0066700901 +
-                                                                   x * -0.0012624911))))));
-  return std::sqrt(1.0 - x) * p;
+  return std::sqrt(1.0 - x) * AcosPolynomial(x);
 }
 
 // ComputeTsGeometry with φ from AcosUnitInterval when lit and visible (there n·q ≥ 0); the

@@ -3,9 +3,12 @@
 // should recover into scene_truth_json.
 #include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
 
+#include "sim/calib_scenes.h"
 #include "sim/simulate.h"
 
 namespace impasto::sim {
@@ -144,6 +147,80 @@ Result<Simulation> SimulateLinearity(const SceneConfig& config, SimInputs inputs
   t["linearity_limit_1pct_dn"] = sensor.LinearityLimitDn(0.01);
   sim.scene_truth_json = t.dump(2);
   return sim;
+}
+
+// The blur matters for the sphere scene's highlight: the lamp's image in a chrome ball is
+// about a pixel wide and hundreds of times brighter than saturation, so without a PSF the
+// saturated blob is the set of pixels the disc touches and its centroid locks to the pixel
+// grid (0.3 px, i.e. 0.7 degrees on a ball 100 px across).  A real lens spreads it into a
+// round saturated core a few pixels wide with an unsaturated skirt, as in real RTI captures.
+void BlurPsf(int w, int h, double sigma, std::vector<double>* image) {
+  if (!(sigma > 0.0)) return;
+  const size_t row = 3 * static_cast<size_t>(w);
+  std::vector<double>& img = *image;
+  const int radius = static_cast<int>(std::ceil(5.0 * sigma));
+  std::vector<double> k(static_cast<size_t>(2 * radius + 1));
+  double sum = 0.0;
+  for (int i = -radius; i <= radius; ++i) {
+    sum += k[static_cast<size_t>(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
+  }
+  for (double& v : k) v /= sum;
+  std::vector<double> tmp(img.size());
+  tbb::parallel_for(0, h, [&](int y) {  // along x
+    const double* in = img.data() + row * static_cast<size_t>(y);
+    double* out = tmp.data() + row * static_cast<size_t>(y);
+    for (int x = 0; x < w; ++x) {
+      for (int ch = 0; ch < 3; ++ch) {
+        double acc = 0.0;
+        for (int i = -radius; i <= radius; ++i) {
+          acc += k[static_cast<size_t>(i + radius)] * in[3 * std::clamp(x + i, 0, w - 1) + ch];
+        }
+        out[3 * x + ch] = acc;
+      }
+    }
+  });
+  tbb::parallel_for(0, h, [&](int y) {  // along y
+    double* out = img.data() + row * static_cast<size_t>(y);
+    for (size_t q = 0; q < row; ++q) {
+      double acc = 0.0;
+      for (int i = -radius; i <= radius; ++i) {
+        acc += k[static_cast<size_t>(i + radius)] *
+               tmp[row * static_cast<size_t>(std::clamp(y + i, 0, h - 1)) + q];
+      }
+      out[q] = acc;
+    }
+  });
+}
+
+void SplatThroughPsf(int w, int h, double sigma, const std::vector<PointSample>& samples,
+                     std::vector<double>* signal) {
+  // Φ(z) = ½ erfc(−z/√2), the standard normal distribution function.
+  auto phi = [](double z) { return 0.5 * std::erfc(-z / std::sqrt(2.0)); };
+  const int radius = sigma > 0.0 ? static_cast<int>(std::ceil(5.0 * sigma)) + 1 : 0;
+  std::vector<double> kx(static_cast<size_t>(2 * radius + 1)), ky(kx.size());
+  for (const PointSample& s : samples) {
+    const int cx = static_cast<int>(std::lround(s.x_px)), cy = static_cast<int>(std::lround(s.y_px));
+    if (!(sigma > 0.0)) {  // the pixel box alone: the sample's own pixel
+      (*signal)[static_cast<size_t>(std::clamp(cy, 0, h - 1)) * static_cast<size_t>(w) +
+                static_cast<size_t>(std::clamp(cx, 0, w - 1))] += s.weight;
+      continue;
+    }
+    // Separable weights: the Gaussian along each axis integrated over the pixel's extent.
+    double sx = 0.0, sy = 0.0;
+    for (int i = -radius; i <= radius; ++i) {
+      const double dx = cx + i - s.x_px, dy = cy + i - s.y_px;
+      sx += kx[static_cast<size_t>(i + radius)] = phi((dx + 0.5) / sigma) - phi((dx - 0.5) / sigma);
+      sy += ky[static_cast<size_t>(i + radius)] = phi((dy + 0.5) / sigma) - phi((dy - 0.5) / sigma);
+    }
+    for (int j = -radius; j <= radius; ++j) {
+      const size_t yy = static_cast<size_t>(std::clamp(cy + j, 0, h - 1));
+      const double wy = s.weight * ky[static_cast<size_t>(j + radius)] / (sx * sy);
+      for (int i = -radius; i <= radius; ++i) {
+        const size_t xx = static_cast<size_t>(std::clamp(cx + i, 0, w - 1));
+        (*signal)[yy * static_cast<size_t>(w) + xx] += wy * kx[static_cast<size_t>(i + radius)];
+      }
+    }
+  }
 }
 
 }  // namespace impasto::sim

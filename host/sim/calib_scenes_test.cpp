@@ -20,6 +20,7 @@ TEST(SphereScene, HighlightCentroidsGiveTheLampDirectionsWithinHalfADegree) {
   c.kind = SceneKind::kSphere;
   c.width = 680;   // 136 mm × 48 mm at 0.2 mm: both spheres (±45 mm, Ø 40 mm) in view
   c.height = 240;
+  c.sphere.centres_mm = {{-45.0, 0.0}, {45.0, 0.0}};  // two balls (the default is four corners)
   c.write_clean = false;
   auto sim = Simulate(c);
   ASSERT_TRUE(sim.ok()) << sim.error().ToString();
@@ -110,6 +111,34 @@ TEST(LinearityScene, CleanValuesScaleWithExposureAndTheKneeIsWhereTruthSaysIt) {
   EXPECT_NEAR((lo - sensor.Response(lo)) / lo, 0.01, 1e-6);
   // The brightest exposures clip at the white level.
   EXPECT_EQ(sim->stack.frames.back().image.at(16, 16, 1), sim->stack.white_level);
+}
+
+// The calibration scenes' keys are read from a scene file, and a bad value is an error
+// naming the key (docs/simulator.md).
+TEST(CalibScenes, SceneFileReadsPsfWedgeAndHighlightKeysAndNamesBadOnes) {
+  SceneConfig c;
+  ASSERT_TRUE(ApplySceneJson(R"({"scene": "sphere", "sphere": {"psf_sigma_px": 1.25,
+      "highlight_supersampling": 32}, "linearity": {"wedge_stops": 0}})", "scene.json", &c)
+                  .ok());
+  EXPECT_EQ(c.kind, SceneKind::kSphere);
+  EXPECT_DOUBLE_EQ(c.sphere.psf_sigma_px, 1.25);
+  EXPECT_EQ(c.sphere.highlight_supersampling, 32);
+  EXPECT_DOUBLE_EQ(c.linearity.wedge_stops, 0.0);
+  EXPECT_EQ(c.sphere.centres_mm.size(), 4u);  // the four-corner layout by default
+  for (const char* bad : {R"({"sphere": {"psf_sigma_px": -1}})",
+                          R"({"sphere": {"highlight_supersampling": 0}})",
+                          R"({"linearity": {"wedge_stops": "two"}})"}) {
+    SceneConfig d;
+    const Status st = ApplySceneJson(bad, "scene.json", &d);
+    ASSERT_FALSE(st.ok()) << bad;
+    const std::string text = st.error().ToString();
+    const std::string key = std::string(bad).find("psf") != std::string::npos ? "sphere.psf_sigma_px"
+                            : std::string(bad).find("highlight") != std::string::npos
+                                ? "sphere.highlight_supersampling"
+                                : "linearity.wedge_stops";
+    EXPECT_NE(text.find(key), std::string::npos) << text;
+    EXPECT_NE(text.find("scene.json"), std::string::npos) << text;
+  }
 }
 
 }  // namespace

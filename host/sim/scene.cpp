@@ -7,6 +7,7 @@
 #include <set>
 #include <sstream>
 
+#include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
 #include "common/paths.h"
@@ -47,6 +48,12 @@ class Reader {
       return FieldError(where_, prefix_ + key, "must be a positive finite number");
     }
     return OkStatus();
+  }
+  template <typename T>
+  Status GetInRange(const char* key, T lo, T hi, T* out) {  // a number in [lo, hi]
+    IMPASTO_RETURN_IF_ERROR(Get(key, out));
+    if (*out >= lo && *out <= hi) return OkStatus();
+    return FieldError(where_, prefix_ + key, fmt::format("must be in {}..{}", lo, hi));
   }
   const json* Child(const char* key) {
     known_.insert(key);
@@ -185,12 +192,6 @@ const char* SceneKindName(SceneKind kind) {
   return "?";
 }
 
-double SensorConfig::BlackLevelDn() const {
-  return black_level_dn >= 0.0 ? black_level_dn : std::ldexp(1.0, bits - 5);
-}
-double SensorConfig::WhiteLevelDn() const { return std::ldexp(1.0, bits) - 1.0; }
-double SensorConfig::GainEPerDn() const { return full_well_e / (WhiteLevelDn() - BlackLevelDn()); }
-
 Status ApplyNoisePreset(std::string_view preset, SensorConfig* s) {
   if (preset == "none") {
     s->shot_noise = false;
@@ -289,35 +290,35 @@ Status ApplySceneJson(std::string_view json_text, std::string_view where, SceneC
   }
   if (const json* s = r.Child("sphere")) {
     Reader sr(*s, where, "sphere.");
-    IMPASTO_RETURN_IF_ERROR(sr.GetPositive("diameter_mm", &c->sphere.diameter_mm));
+    SphereConfig& sp = c->sphere;
+    IMPASTO_RETURN_IF_ERROR(sr.GetPositive("diameter_mm", &sp.diameter_mm));
     std::vector<std::array<double, 2>> centres;
     IMPASTO_RETURN_IF_ERROR(sr.Get("centres_mm", &centres));
     if (sr.Child("centres_mm")) {
-      c->sphere.centres_mm.clear();
-      for (const auto& xy : centres) c->sphere.centres_mm.emplace_back(xy[0], xy[1]);
+      sp.centres_mm.clear();
+      for (const auto& xy : centres) sp.centres_mm.emplace_back(xy[0], xy[1]);
     }
-    IMPASTO_RETURN_IF_ERROR(sr.GetPositive("mirror_reflectance", &c->sphere.mirror_reflectance));
+    IMPASTO_RETURN_IF_ERROR(sr.GetPositive("mirror_reflectance", &sp.mirror_reflectance));
+    IMPASTO_RETURN_IF_ERROR(sr.GetPositive("background_reflectance", &sp.background_reflectance));
+    IMPASTO_RETURN_IF_ERROR(sr.GetPositive("lamp_radius_mm", &sp.lamp_radius_mm));
+    IMPASTO_RETURN_IF_ERROR(sr.GetPositive("lamp_angular_radius_deg", &sp.lamp_angular_radius_deg));
+    IMPASTO_RETURN_IF_ERROR(sr.GetInRange("supersampling", 1, 16, &sp.supersampling));
     IMPASTO_RETURN_IF_ERROR(
-        sr.GetPositive("background_reflectance", &c->sphere.background_reflectance));
-    IMPASTO_RETURN_IF_ERROR(sr.GetPositive("lamp_radius_mm", &c->sphere.lamp_radius_mm));
-    IMPASTO_RETURN_IF_ERROR(
-        sr.GetPositive("lamp_angular_radius_deg", &c->sphere.lamp_angular_radius_deg));
-    IMPASTO_RETURN_IF_ERROR(sr.Get("supersampling", &c->sphere.supersampling));
-    if (c->sphere.supersampling < 1 || c->sphere.supersampling > 16) {
-      return FieldError(where, "sphere.supersampling", "must be in 1..16");
-    }
+        sr.GetInRange("highlight_supersampling", 1, 256, &sp.highlight_supersampling));
+    IMPASTO_RETURN_IF_ERROR(sr.GetInRange("psf_sigma_px", 0.0, 10.0, &sp.psf_sigma_px));
     IMPASTO_RETURN_IF_ERROR(sr.CheckUnknown());
   }
   if (const json* l = r.Child("linearity")) {
     Reader lr(*l, where, "linearity.");
-    IMPASTO_RETURN_IF_ERROR(lr.Get("steps", &c->linearity.steps));
-    if (c->linearity.steps < 2 || c->linearity.steps > 256) {
-      return FieldError(where, "linearity.steps", "must be in 2..256");
+    LinearityConfig& li = c->linearity;
+    IMPASTO_RETURN_IF_ERROR(lr.GetInRange("steps", 2, 256, &li.steps));
+    IMPASTO_RETURN_IF_ERROR(lr.GetPositive("min_fraction", &li.min_fraction));
+    IMPASTO_RETURN_IF_ERROR(lr.GetPositive("max_fraction", &li.max_fraction));
+    IMPASTO_RETURN_IF_ERROR(lr.GetPositive("target_reflectance", &li.target_reflectance));
+    IMPASTO_RETURN_IF_ERROR(lr.GetInRange("wedge_stops", 0.0, 10.0, &li.wedge_stops));
+    if (!(li.max_fraction > li.min_fraction)) {
+      return FieldError(where, "linearity.max_fraction", "must exceed linearity.min_fraction");
     }
-    IMPASTO_RETURN_IF_ERROR(lr.GetPositive("min_fraction", &c->linearity.min_fraction));
-    IMPASTO_RETURN_IF_ERROR(lr.GetPositive("max_fraction", &c->linearity.max_fraction));
-    IMPASTO_RETURN_IF_ERROR(
-        lr.GetPositive("target_reflectance", &c->linearity.target_reflectance));
     IMPASTO_RETURN_IF_ERROR(lr.CheckUnknown());
   }
   return r.CheckUnknown();

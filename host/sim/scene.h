@@ -3,6 +3,7 @@
 // (schema in docs/simulator.md).  Plain data; nothing here touches pixels.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <optional>
@@ -53,9 +54,12 @@ struct SensorConfig {
   // non-linearity near saturation); 1 = perfectly linear up to the hard clip.
   double knee_fraction = 1.0;
 
-  double BlackLevelDn() const;
-  double WhiteLevelDn() const;  // 2^bits − 1
-  double GainEPerDn() const;    // electrons per code value
+  double BlackLevelDn() const {
+    return black_level_dn >= 0.0 ? black_level_dn : std::ldexp(1.0, bits - 5);
+  }
+  double WhiteLevelDn() const { return std::ldexp(1.0, bits) - 1.0; }  // 2^bits − 1
+  // Electrons per code value.
+  double GainEPerDn() const { return full_well_e / (WhiteLevelDn() - BlackLevelDn()); }
 };
 
 struct PaintingConfig {
@@ -69,12 +73,18 @@ struct PaintingConfig {
 
 struct SphereConfig {
   double diameter_mm = 40.0;            // a 1.5-inch bearing ball
-  std::vector<Eigen::Vector2d> centres_mm{{-45.0, 0.0}, {45.0, 0.0}};  // on the canvas plane
+  // On the canvas plane: the technician's layout, four balls near the corners of the default
+  // 250 × 200 mm field, so the rays from the balls to a lamp 1 m away spread about 14° (two
+  // balls 90 mm apart give about 5°, too little to triangulate it to 1 %).
+  std::vector<Eigen::Vector2d> centres_mm{{-95.0, 70.0}, {95.0, 70.0}, {-95.0, -70.0},
+                                          {95.0, -70.0}};
   double mirror_reflectance = 0.6;       // chrome, roughly flat over 400–700 nm
   double background_reflectance = 0.5;   // matte grey card under the spheres
   double lamp_radius_mm = 25.0;          // the lamp's emitting disc (a projector lens)
   double lamp_angular_radius_deg = 0.6;  // for lamps at infinity
-  int supersampling = 4;                 // per axis, inside sphere silhouettes
+  int supersampling = 6;                 // per axis, inside sphere silhouettes
+  // Per axis, in the pixels that show the lamp and their neighbours (sphere_scene.cpp).
+  int highlight_supersampling = 64;
   // The lens's point-spread function, a Gaussian of this sigma in pixels (sphere_scene.cpp);
   // 0 = none.  0.7 px: a good lens stopped down (diffraction at f/11 plus demosaicing).
   double psf_sigma_px = 0.7;

@@ -1,17 +1,18 @@
 // Mirror spheres on a matte grey card under each lamp, for light-direction and lamp-position
 // calibration (calibration issue item 6).  Ray cast per sub-sample: a camera ray either hits
 // a sphere (perfect mirror: it then sees the lamp's disc, the lit card, or the black booth)
-// or the card (Lambertian, with the spheres' cast shadows).  Two spheres at known places let
-// a tool triangulate near lamps.
+// or the card (Lambertian, with the spheres' cast shadows).  Several spheres at known places
+// (by default four near the canvas corners) let a tool triangulate near lamps; the lamp's
+// image in each goes through the lens before the pixel, so its centroid is exact.
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <numbers>
 #include <vector>
 
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
 
+#include "sim/calib_scenes.h"
 #include "sim/simulate.h"
 
 namespace impasto::sim {
@@ -64,8 +65,8 @@ struct SceneView {
     return (to_lamp - along * r).norm() <= c.sphere.lamp_radius_mm;
   }
 
-  // Normalised signal along the camera ray o + t d.
-  double Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
+  // Normalised signal along the camera ray o + t d; *saw_lamp is set when the ray sees the lamp.
+  double Trace(const Eigen::Vector3d& o, const Eigen::Vector3d& d, bool* saw_lamp) const {
     double best_t = 1e30;
     const Sphere* hit = nullptr;
     for (const Sphere& s : spheres) {
@@ -83,12 +84,49 @@ struct SceneView {
     const Eigen::Vector3d n = (x - hit->centre) / hit->radius;
     const Eigen::Vector3d r = d - 2.0 * d.dot(n) * n;  // mirror reflection
     const double rho = c.sphere.mirror_reflectance;
-    if (SeesLamp(x, r)) return rho * lamp_radiance;
+    if (SeesLamp(x, r)) {
+      *saw_lamp = true;
+      return rho * lamp_radiance;
+    }
     if (r.z() < 0.0) {  // the reflected ray lands on the card (one bounce)
       const double t = -x.z() / r.z();
       return rho * Card(x + t * r);
     }
     return 0.0;  // the black booth
+  }
+
+  // Mean signal over pixel (x, y) from n × n sub-samples on a regular grid of its footprint
+  // on the canvas plane; *saw_lamp is set when any of them sees the lamp.  With `lamp_samples`
+  // the samples that see the lamp are left out of the mean and returned as point samples
+  // instead (weight: signal × 1/n² of the pixel's area), for SplatThroughPsf.
+  double PixelMean(int x, int y, int n, bool* saw_lamp,
+                   std::vector<PointSample>* lamp_samples = nullptr) const {
+    const double pitch = c.pixel_pitch_mm;
+    const Eigen::Vector3d p = PixelToCanvasMm(x, y, c.width, c.height, pitch);
+    double sum = 0.0;
+    for (int sy = 0; sy < n; ++sy) {
+      for (int sx = 0; sx < n; ++sx) {
+        const double u = (sx + 0.5) / n - 0.5, w = (sy + 0.5) / n - 0.5;  // image y down
+        const Eigen::Vector3d q = p + Eigen::Vector3d(u, -w, 0.0) * pitch;
+        Eigen::Vector3d o, d;
+        if (c.camera_distance_mm > 0.0) {
+          o = Eigen::Vector3d(0.0, 0.0, c.camera_distance_mm);
+          d = (q - o).normalized();
+        } else {
+          o = Eigen::Vector3d(q.x(), q.y(), 10.0 * c.sphere.diameter_mm + 100.0);
+          d = Eigen::Vector3d(0.0, 0.0, -1.0);
+        }
+        bool lamp_here = false;
+        const double v = Trace(o, d, &lamp_here);
+        *saw_lamp |= lamp_here;
+        if (lamp_here && lamp_samples) {
+          lamp_samples->push_back({x + u, y + w, v / (n * n)});
+        } else {
+          sum += v;
+        }
+      }
+    }
+    return sum / (n * n);
   }
 };
 
@@ -141,57 +179,6 @@ json OutlineTruth(const SceneConfig& c, const Sphere& s) {
           {"major_angle_rad", std::atan2(-radial.y(), radial.x())}};
 }
 
-// The whole frame's expected electrons (3 per pixel), convolved with the lens's point-spread
-// function, a Gaussian of sigma psf_sigma_px (separable; truncated at 5 sigma, where it is
-// 4e-6 of its peak, renormalised; edges clamp).  The blur matters for the highlight: the
-// lamp's image in a chrome ball is about a pixel wide and hundreds of times brighter than
-// saturation, so without a PSF the saturated blob is the set of pixels the disc touches and
-// its centroid locks to the pixel grid (0.3 px, i.e. 0.7 degrees on a ball 100 px across).
-// A real lens spreads it into a round saturated core a few pixels wide whose centroid is the
-// lamp's image, as in real RTI captures.
-std::vector<double> BlurredSignal(const SceneConfig& c,
-                                  const std::function<void(int, double*)>& sharp) {
-  const int w = c.width, h = c.height;
-  const size_t row = 3 * static_cast<size_t>(w);
-  std::vector<double> img(row * static_cast<size_t>(h));
-  tbb::parallel_for(0, h, [&](int y) { sharp(y, img.data() + row * static_cast<size_t>(y)); });
-  const double sigma = c.sphere.psf_sigma_px;
-  if (!(sigma > 0.0)) return img;
-  const int radius = static_cast<int>(std::ceil(5.0 * sigma));
-  std::vector<double> k(static_cast<size_t>(2 * radius + 1));
-  double sum = 0.0;
-  for (int i = -radius; i <= radius; ++i) {
-    sum += k[static_cast<size_t>(i + radius)] = std::exp(-0.5 * i * i / (sigma * sigma));
-  }
-  for (double& v : k) v /= sum;
-  std::vector<double> tmp(img.size());
-  tbb::parallel_for(0, h, [&](int y) {  // along x
-    const double* in = img.data() + row * static_cast<size_t>(y);
-    double* out = tmp.data() + row * static_cast<size_t>(y);
-    for (int x = 0; x < w; ++x) {
-      for (int ch = 0; ch < 3; ++ch) {
-        double acc = 0.0;
-        for (int i = -radius; i <= radius; ++i) {
-          acc += k[static_cast<size_t>(i + radius)] * in[3 * std::clamp(x + i, 0, w - 1) + ch];
-        }
-        out[3 * x + ch] = acc;
-      }
-    }
-  });
-  tbb::parallel_for(0, h, [&](int y) {  // along y
-    double* out = img.data() + row * static_cast<size_t>(y);
-    for (size_t q = 0; q < row; ++q) {
-      double acc = 0.0;
-      for (int i = -radius; i <= radius; ++i) {
-        acc += k[static_cast<size_t>(i + radius)] *
-               tmp[row * static_cast<size_t>(std::clamp(y + i, 0, h - 1)) + q];
-      }
-      out[q] = acc;
-    }
-  });
-  return img;
-}
-
 }  // namespace
 
 Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
@@ -229,7 +216,21 @@ Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
                                (c.sphere.lamp_radius_mm * c.sphere.lamp_radius_mm)
                          : 1.0 / (alpha * alpha);
     SceneView view{c, lamp, spheres, radiance, std::cos(alpha)};
-    auto sharp = [&](int y, double* e) {
+    // Pass 1: every pixel, supersampled n×n near the spheres; remember which pixels saw the
+    // lamp.  Pass 2: those pixels and their 8 neighbours again at highlight_supersampling per
+    // axis, the samples that see the lamp taken out and put through the lens before the
+    // pixel (SplatThroughPsf).  The lamp's image in a ball is a disc about a pixel wide;
+    // blurred after pixel integration, or sampled 6×6, its centroid is off by up to 0.06 px,
+    // which a position fit amplifies about 40-fold; this way it is within about 0.005 px of
+    // the lamp centre's mirror point (calibration_highlight_test.cpp).  The neighbours catch
+    // slivers of the lamp that fall between the coarse samples.
+    const size_t npx = static_cast<size_t>(c.width) * static_cast<size_t>(c.height);
+    std::vector<double> sharp(npx);
+    std::vector<uint8_t> saw_lamp(npx, 0);
+    auto index = [&](int x, int y) {
+      return static_cast<size_t>(y) * static_cast<size_t>(c.width) + static_cast<size_t>(x);
+    };
+    tbb::parallel_for(0, c.height, [&](int y) {
       for (int x = 0; x < c.width; ++x) {
         const Eigen::Vector3d p = PixelToCanvasMm(x, y, c.width, c.height, pitch);
         bool near_sphere = false;
@@ -240,31 +241,42 @@ Result<Simulation> SimulateSphere(const SceneConfig& config, SimInputs inputs) {
           near_sphere |= std::hypot(p.x() - s.centre.x(), p.y() - s.centre.y()) <
                          s.radius + margin;
         }
-        const int n = near_sphere ? ss : 1;
-        double sum = 0.0;
-        for (int sy = 0; sy < n; ++sy) {
-          for (int sx = 0; sx < n; ++sx) {
-            const Eigen::Vector3d q = p + Eigen::Vector3d((sx + 0.5) / n - 0.5,
-                                                          0.5 - (sy + 0.5) / n, 0.0) * pitch;
-            Eigen::Vector3d o, d;
-            if (c.camera_distance_mm > 0.0) {
-              o = Eigen::Vector3d(0.0, 0.0, c.camera_distance_mm);
-              d = (q - o).normalized();
-            } else {
-              o = Eigen::Vector3d(q.x(), q.y(), 10.0 * c.sphere.diameter_mm + 100.0);
-              d = Eigen::Vector3d(0.0, 0.0, -1.0);
-            }
-            sum += view.Trace(o, d);
+        bool lamp_seen = false;
+        sharp[index(x, y)] = view.PixelMean(x, y, near_sphere ? ss : 1, &lamp_seen);
+        saw_lamp[index(x, y)] = lamp_seen ? 1 : 0;
+      }
+    });
+    const int hs = std::max(ss, c.sphere.highlight_supersampling);
+    std::vector<PointSample> lamp_samples;
+    std::vector<double> lamp_signal(npx, 0.0);
+    for (int y = 0; y < c.height; ++y) {
+      for (int x = 0; x < c.width; ++x) {
+        bool touches = false;
+        for (int dy = -1; dy <= 1 && !touches; ++dy) {
+          for (int dx = -1; dx <= 1 && !touches; ++dx) {
+            const int xx = x + dx, yy = y + dy;
+            touches = xx >= 0 && yy >= 0 && xx < c.width && yy < c.height && saw_lamp[index(xx, yy)];
           }
         }
-        const double s = sim.exposure_e * intensity * sum / (n * n);
-        for (int i = 0; i < 3; ++i) e[3 * x + i] = s * white[i];
+        if (!touches) continue;
+        bool unused = false;
+        lamp_samples.clear();
+        sharp[index(x, y)] = view.PixelMean(x, y, hs, &unused, &lamp_samples);
+        SplatThroughPsf(c.width, c.height, c.sphere.psf_sigma_px, lamp_samples, &lamp_signal);
       }
-    };
-    const std::vector<double> blurred = BlurredSignal(c, sharp);
+    }
+    std::vector<double> electrons(3 * npx);
+    const double k = sim.exposure_e * intensity;
+    for (size_t i = 0; i < npx; ++i) {
+      for (size_t ch = 0; ch < 3; ++ch) electrons[3 * i + ch] = k * sharp[i] * white[ch];
+    }
+    BlurPsf(c.width, c.height, c.sphere.psf_sigma_px, &electrons);
+    for (size_t i = 0; i < npx; ++i) {
+      for (size_t ch = 0; ch < 3; ++ch) electrons[3 * i + ch] += k * lamp_signal[i] * white[ch];
+    }
     auto signal = [&](int y, double* e) {
       const size_t row = 3 * static_cast<size_t>(c.width);
-      std::copy_n(blurred.begin() + static_cast<long>(row * static_cast<size_t>(y)), row, e);
+      std::copy_n(electrons.begin() + static_cast<long>(row * static_cast<size_t>(y)), row, e);
     };
     imaging::Frame f;
     f.lamp = lamp;

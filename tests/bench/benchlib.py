@@ -52,9 +52,15 @@ class Case:
     def __init__(self, env, name, title):
         self.env, self.name, self.title = env, name, title
         self.rows, self.lines, self.skips = [], [], []
+        self.t0 = self.t_last = time.monotonic()
 
     def progress(self, text):
-        print(f"bench: [{self.name}] {text}", flush=True)
+        """One line per step, with the seconds since the case started and since the previous
+        line (what the last step cost): where a slow run spends its time."""
+        now = time.monotonic()
+        print(f"bench: [{self.name} {now - self.t0:6.1f} s, previous step took {now - self.t_last:5.1f} s] "
+              f"{text}", flush=True)
+        self.t_last = now
 
     def add(self, dataset, method, size, noise, metric, value, unit):
         if value is None:
@@ -213,12 +219,19 @@ def fmt(v, digits=2):
     return "n/a" if v is None else f"{v:.{digits}f}"
 
 
-def main_guard(fn):
-    """Runs a case's main; any unexpected exception is reported, never propagated, so the
-    next case still runs (issue item 6: fail soft)."""
+def run_case(name, title, *steps):
+    """The main of a case script: an Env and a Case, each step(env, case) in order, the rows
+    and note flushed however a step ends; any unexpected exception is reported, never
+    propagated, so the next case still runs (issue item 6: fail soft).  Always exits 0."""
+    env = Env()
+    case = Case(env, name, title)
     try:
-        fn()
+        for step in steps:
+            step(env, case)
     except Exception as e:  # noqa: BLE001 — deliberately broad: a case must not stop the run
-        print(f"bench: case failed unexpectedly: {type(e).__name__}: {e}", file=sys.stderr)
-        return 0
+        print(f"bench: case {name} failed unexpectedly: {type(e).__name__}: {e}", file=sys.stderr)
+        case.skip(f"case stopped early: {type(e).__name__}: {e}")
+    finally:
+        case.flush()
+        case.progress("done")
     return 0

@@ -39,15 +39,6 @@ PUBLISHED = [
 ]
 
 
-def main():
-    env = bl.Env()
-    case = bl.Case(env, "diligent", "DiLiGenT ball and cat: real objects with measured normals")
-    try:
-        run(env, case)
-    finally:
-        case.flush()
-
-
 def run(env, case):
     shared = env.shared_data()
     if shared is None or not (shared / "diligent").is_dir():
@@ -63,8 +54,9 @@ def run(env, case):
         case.skip("`impasto reconstruct`/`evaluate` are not built yet: only published rows")
         return
     variants = em.variants(rec_help)
-    case.skip("numpy peer on DiLiGenT: host/estimator/bench/numpy_reference.py synthesises its "
-              "own stack and reads no files, so it is compared in the estimator case only")
+    case.skip("numpy peer on DiLiGenT: host/estimator/bench/numpy_reference.py reads manifest "
+              "stacks with TIFF frames, not DiLiGenT's PNG folders, so it is compared in the "
+              "estimator case only")
     raw = env.raw / "diligent"
     for obj, folder in OBJECTS.items():
         src = shared / "diligent" / folder
@@ -163,4 +155,4 @@ def sentences(case):
 
 
 if __name__ == "__main__":
-    bl.main_guard(main)
+    bl.run_case("diligent", "DiLiGenT ball and cat: real objects with measured normals", run)

@@ -58,9 +58,13 @@ EVAL_MAP = [
     (r"normal.*\bflagged\b", "flagged_fraction", "1"),
     (r"projection rmse", "spectral_rmse_3basis_floor", "refl"),
     (r"spectr.*\brmse\b", "spectral_rmse", "refl"),
+    # ΔE00 under the three viewing illuminants of the issue (`evaluate`'s spectral.mean_de00_*)
+    # and under the capture lamp (A for the simulator's default; an older evaluate reports
+    # only "capture", which then stands for A).
     (r"de00.*\bd65\b|\bd65\b.*de00", "de00_D65", "dE00"),
     (r"de00.*\bfl11\b|\bfl11\b.*de00", "de00_FL11", "dE00"),
-    (r"de00.*\b(a|capture)\b|\ba\b.*de00", "de00_A", "dE00"),
+    (r"de00 a$", "de00_A", "dE00"),
+    (r"de00 capture$", "de00_capture", "dE00"),
     (r"gamma relative error", "gamma_rel_err", "1"),
     (r"beta relative error", "beta_rel_err", "1"),
 ]
@@ -69,13 +73,16 @@ EVAL_MAP = [
 def map_eval(flat):
     """Flattened evaluate JSON -> {metric: (value, unit)}; the first key matching wins."""
     out = {}
-    for key, v in flat.items():
+    for key, v in sorted(flat.items()):
         k = re.sub(r"[._]", " ", key.lower())
         for pattern, metric, unit in EVAL_MAP:
             if metric not in out and re.search(pattern, k):
                 # Signed relative errors of γ and β are reported as magnitudes.
                 out[metric] = (abs(v) if metric.endswith("rel_err") else v, unit)
                 break
+    if "de00_A" not in out and "de00_capture" in out:
+        out["de00_A"] = out.pop("de00_capture")
+    out.pop("de00_capture", None)  # the same number as de00_A on these stacks (lamp = A)
     return out
 
 

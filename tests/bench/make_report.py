@@ -16,7 +16,8 @@ from collections import OrderedDict, defaultdict
 
 # For each case: (time metric, error metric, what "better" means), the axes of the plot.
 PLOT_AXES = {
-    "estimator": ("s_per_MP", "normal_mean_deg"),
+    # The per-pixel pass (no file I/O): what both we and the numpy peer time.
+    "estimator": ("stage_photometric_pass_s_per_MP", "normal_mean_deg"),
     "diligent": ("s_per_MP", "normal_mean_deg"),
     "realrti": ("s_per_MP", "de00_mean"),
     "spectral": ("us_per_sample", "de00_D65_mean"),

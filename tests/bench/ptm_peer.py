@@ -76,13 +76,20 @@ def fit_predict(frames, fit_dirs, pred_dirs):
     return pred.reshape(len(pred_dirs), h, w, c)
 
 
-def score(pred_codes, true_codes, colour):
+def score(pred_codes, true_codes, colour, key):
     """PSNR (dB) on 8-bit codes and mean CIEDE2000 of one image."""
     mse = float(np.mean((pred_codes - true_codes) ** 2))
     psnr = 10 * np.log10(255.0 ** 2 / max(mse, 1e-12))
-    lab = [colour.XYZ_to_Lab(colour.sRGB_to_XYZ(x / 255.0)) for x in (pred_codes, true_codes)]
-    de = colour.delta_E(lab[0], lab[1], method="CIE 2000")
+    # The captured image's CIELAB is the same for every method scored against it: computed
+    # once per image, `key` being its index in the .lp.
+    if key not in _TRUE_LAB:
+        _TRUE_LAB[key] = colour.XYZ_to_Lab(colour.sRGB_to_XYZ(true_codes / 255.0))
+    lab = colour.XYZ_to_Lab(colour.sRGB_to_XYZ(pred_codes / 255.0))
+    de = colour.delta_E(lab, _TRUE_LAB[key], method="CIE 2000")
     return psnr, float(np.mean(de))
+
+
+_TRUE_LAB = {}
 
 
 def main():
@@ -114,7 +121,7 @@ def main():
             pred = srgb_encode(pred)
         pred_codes = np.round(np.clip(pred, 0, 1) * 255.0)
         t_fit = time.perf_counter() - t0
-        psnr, de = zip(*(score(pred_codes[j], codes[i], colour) for j, i in enumerate(held)))
+        psnr, de = zip(*(score(pred_codes[j], codes[i], colour, i) for j, i in enumerate(held)))
         out["methods"][f"PTM 6-coef ({variant}, numpy)"] = {
             "compute_s": t_fit, "psnr_mean_dB": float(np.mean(psnr)),
             "psnr_min_dB": float(np.min(psnr)), "de00_mean": float(np.mean(de)),
@@ -136,7 +143,7 @@ def main():
                 continue
             means_p.append(pc.reshape(-1, 3).mean(0))
             means_t.append(codes[i].reshape(-1, 3).mean(0))
-            s = score(np.round(pc), codes[i], colour)
+            s = score(np.round(pc), codes[i], colour, i)
             psnr.append(s[0])
             de.append(s[1])
         if psnr:

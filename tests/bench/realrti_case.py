@@ -66,13 +66,19 @@ def to_ppm(src_dir, names, dst, case):
     return True
 
 
-def main():
-    env = bl.Env()
-    case = bl.Case(env, "realrti", "RealRTI: fit on 9 booth-like lights, predict the others")
-    try:
-        run(env, case)
-    finally:
-        case.flush()
+def quick_subset(src, lights, rows, dst):
+    """A folder with a dirs.lp of the given 1-based rows of `lights` (in that order) and
+    symbolic links to their images: the same RTI stack, fewer lights."""
+    if dst.exists():
+        shutil.rmtree(dst)
+    dst.mkdir(parents=True)
+    lines = [str(len(rows))]
+    for i in rows:
+        name, x, y, z = lights[i - 1]
+        (dst / name).symlink_to((src / name).resolve())
+        lines.append(f"{name} {x:.9g} {y:.9g} {z:.9g}")
+    (dst / "dirs.lp").write_text("\n".join(lines) + "\n")
+    return dst
 
 
 def run(env, case):
@@ -100,11 +106,22 @@ def run(env, case):
         lights = read_lp(src / "dirs.lp")
         fit, inc, az = booth_like_lights(lights)
         fit_s = ",".join(str(i) for i in fit)
-        case.say(f"- {item}: fit lights (1-based .lp rows) {fit_s} = " + ", ".join(
-            f"{lights[i - 1][0]} ({inc[i - 1]:.0f}°/{az[i - 1]:.0f}°)" for i in fit) +
-            " (incidence/azimuth); the other " + f"{len(lights) - len(fit)} are predicted.")
         raw = env.raw / "realrti" / item
-        if not to_ppm(src, [n for n, *_ in lights], raw / "ppm", case):
+        held = [i for i in range(1, len(lights) + 1) if i not in fit]
+        lp_dir = src
+        if env.quick:
+            # Quick: every 3rd held-out light is predicted and scored (a subset .lp beside
+            # links to the same JPEGs); the fit lights are the same 9.
+            held = held[::3]
+            lp_dir = quick_subset(src, lights, fit + held, raw / "quick_lp")
+            fit_s = ",".join(str(k) for k in range(1, len(fit) + 1))
+        case.say(f"- {item}: fit lights (1-based .lp rows) {','.join(map(str, fit))} = " +
+                 ", ".join(f"{lights[i - 1][0]} ({inc[i - 1]:.0f}°/{az[i - 1]:.0f}°)"
+                           for i in fit) + f" (incidence/azimuth); {len(held)} of the other "
+                 f"{len(lights) - len(fit)} are predicted" +
+                 (" (quick: every 3rd)." if env.quick else "."))
+        # Decoded once (cached in raw/): in quick mode only the lights used.
+        if not to_ppm(src, [lights[i - 1][0] for i in sorted(fit + held)], raw / "ppm", case):
             continue
         pred_ppm = None
         w = h = None
@@ -113,7 +130,7 @@ def run(env, case):
             pdir = raw / "predicted"
             if pdir.exists():
                 shutil.rmtree(pdir)
-            cmd = [env.impasto, "predict", src, "--fit", fit_s, "--out", pdir]
+            cmd = [env.impasto, "predict", lp_dir, "--fit", fit_s, "--out", pdir]
             r = bl.run_timed(cmd, raw / "predict.log")
             if not r.ok() and "unknown camera" in r.stderr and "--camera" in pred_help:
                 # Work-around: predict feeds the archive's camera label ("X (assumed ...)")
@@ -137,7 +154,7 @@ def run(env, case):
                 case.skip(f"impasto predict on {item}: {r.why()}")
         case.progress(f"{item}: PTM peer (numpy) and scoring")
         js = raw / "scores.json"
-        cmd = [env.py, env.here / "ptm_peer.py", raw / "ppm", src / "dirs.lp", "--fit", fit_s,
+        cmd = [env.py, env.here / "ptm_peer.py", raw / "ppm", lp_dir / "dirs.lp", "--fit", fit_s,
                "--json", js] + (["--predicted", pred_ppm] if pred_ppm else [])
         r = bl.run_timed(cmd, raw / "peer.log")
         doc = bl.load_json(js) if r.ok() else None
@@ -185,4 +202,4 @@ def run(env, case):
 
 
 if __name__ == "__main__":
-    bl.main_guard(main)
+    bl.run_case("realrti", "RealRTI: fit on 9 booth-like lights, predict the others", run)

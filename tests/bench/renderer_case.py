@@ -5,7 +5,6 @@ spectral path (METHOD.md §6): output megapixels per second from render's Google
 and the fast path's relative error against the spectral path on the same archive (oiiotool
 --diff: RMS difference / RMS of the spectral image, in linear XYZ).
 """
-import json
 import pathlib
 import re
 import shutil
@@ -46,8 +45,11 @@ def google_bench(env, case):
         mps = b.get("MPix/s")
         if mps is None:
             continue
-        case.add("render_bench", f"{path} ({view})", size, "-", "MP_per_s", mps, "MP/s")
-        case.add("render_bench", f"{path} ({view})", size, "-", "s_per_MP", 1.0 / mps, "s/MP")
+        # render_bench has several variants per path and view (reused lighting, per-pixel
+        # lighting, 8-bit sRGB out, 9 lamps): the benchmark's own name keeps them apart.
+        method = f"{path} ({view}): {name.split('/')[0].removeprefix('BM_')}"
+        case.add("render_bench", method, size, "-", "MP_per_s", mps, "MP/s")
+        case.add("render_bench", method, size, "-", "s_per_MP", 1.0 / mps, "s/MP")
 
 
 def find_archive(env):
@@ -125,24 +127,20 @@ def cli_render(env, case):
                      f"difference {rel:.2e} (spectral path is the reference, rel_error 0).")
 
 
-def main():
-    env = bl.Env()
-    case = bl.Case(env, "renderer", "Renderer: fast path against brute force")
-    try:
-        google_bench(env, case)
-        cli_render(env, case)
-        fast = [float(r[6]) for r in case.rows if r[5] == "MP_per_s" and
-                r[2] == "fast path (ortho, all cores)"]
-        spec = [float(r[6]) for r in case.rows if r[5] == "MP_per_s" and
-                r[2] == "spectral path (ortho, all cores)"]
-        if fast:
-            met = "met" if fast[0] >= TARGET_MP_PER_S else "NOT met"
-            case.say(f"- fast path {fast[0]:.0f} MP/s at 4K (target ≥ {TARGET_MP_PER_S:.0f}: "
-                     f"{met})" + (f", {fast[0] / spec[0]:.0f}× the spectral path's "
-                                  f"{spec[0]:.1f} MP/s." if spec else "."))
-    finally:
-        case.flush()
+def summary(env, case):
+    def best(prefix):
+        rs = [(float(r[6]), r[2]) for r in case.rows if r[5] == "MP_per_s" and
+              r[1] == "render_bench" and r[2].startswith(prefix)]
+        return max(rs) if rs else None
+    fast, spec = best("fast path (ortho, all cores)"), best("spectral path (ortho, all cores)")
+    if fast:
+        met = "met" if fast[0] >= TARGET_MP_PER_S else "NOT met"
+        case.say(f"- fast path {fast[0]:.0f} MP/s at 4K, best variant {fast[1]} (target ≥ "
+                 f"{TARGET_MP_PER_S:.0f}: {met})" + (
+                     f", {fast[0] / spec[0]:.0f}× the spectral path's {spec[0]:.1f} MP/s."
+                     if spec else "."))
 
 
 if __name__ == "__main__":
-    bl.main_guard(main)
+    bl.run_case("renderer", "Renderer: fast path against brute force", google_bench,
+                cli_render, summary)

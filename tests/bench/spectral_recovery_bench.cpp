@@ -191,11 +191,24 @@ int main(int argc, char** argv) {
       if (!std::filesystem::exists(path)) continue;
       auto rec = sp::LoadSpectralTable(path);
       if (!rec.ok()) return die(rec.error());
-      if (rec->size() != truth.size()) {
-        return die(impasto::MakeError(impasto::ErrorCode::kParse, "sample count differs from the set",
-                                      path.string()));
+      // A quick run recovers a subset (spectral_recovery_cs.py --quick): each recovered
+      // spectrum is scored against the set's sample of the same name.
+      std::vector<Spectrum> truth_sub;
+      for (const std::string& name : rec->names()) {
+        const auto& names = set->names();
+        const auto it = std::find(names.begin(), names.end(), name);
+        if (it == names.end()) {
+          return die(impasto::MakeError(impasto::ErrorCode::kParse,
+                                        "sample '" + name + "' is not in the " + set_name + " set",
+                                        path.string()));
+        }
+        truth_sub.push_back(truth[static_cast<size_t>(it - names.begin())]);
       }
-      PrintRow(set_name, "(true XYZ)", "cs_" + method, Score(c, truth, rec->spectra()), -1.0,
+      const std::string label = truth_sub.size() == truth.size()
+                                    ? std::string("(true XYZ)")
+                                    : "(true XYZ; " + std::to_string(truth_sub.size()) + " of " +
+                                          std::to_string(truth.size()) + " samples)";
+      PrintRow(set_name, label, "cs_" + method, Score(c, truth_sub, rec->spectra()), -1.0,
                "colour-science given the TRUE XYZ under A (flatters it)");
     }
   }

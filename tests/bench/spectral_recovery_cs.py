@@ -47,8 +47,10 @@ def to_canonical(sd):
 
 def main():
     data_dir, out_dir = pathlib.Path(sys.argv[1]), pathlib.Path(sys.argv[2])
-    # --quick: Jakob 2019 (an optimisation per sample, seconds each) on the ColorChecker only.
+    # --quick: Jakob 2019 (an optimisation per sample, ~1-2 s each) on every 3rd ColorChecker
+    # patch and every 12th CIE 2017 sample (8 + 9 of 123); the C++ scorer matches by name.
     quick = "--quick" in sys.argv[3:]
+    quick_step = {"colorchecker": 3, "cie2017": 12}
     out_dir.mkdir(parents=True, exist_ok=True)
     cmfs = colour.MSDS_CMFS["CIE 1931 2 Degree Standard Observer"]
     ill_a = colour.SDS_ILLUMINANTS["A"]
@@ -76,13 +78,15 @@ def main():
                     apply_cctf_encoding=False)),
         }
         for method, fn in methods.items():
-            if quick and method == "jakob2019" and set_name != "colorchecker":
-                print(f"bench: --quick skips {method} on {set_name}", flush=True)
-                continue
+            keep = list(range(len(names)))
+            if quick and method == "jakob2019":
+                keep = keep[::quick_step[set_name]]
+                print(f"bench: --quick runs {method} on {len(keep)} of {len(names)} {set_name} "
+                      "samples", flush=True)
             spectra = []
             t0 = time.perf_counter()
-            for xyz in xyz_a:
-                spectra.append(to_canonical(fn(xyz)))
+            for i in keep:
+                spectra.append(to_canonical(fn(xyz_a[i])))
             seconds = time.perf_counter() - t0
             out = out_dir / f"cs_{method}_{set_name}.csv"
             with open(out, "w", newline="") as f:
@@ -90,11 +94,11 @@ def main():
                 f.write(f"# {method} recovered from true XYZ under A (colour-science "
                         f"{colour.__version__})\n")
                 w.writerow(["name"] + [f"{x:.1f}" for x in WAVELENGTHS])
-                for n, s in zip(names, spectra):
-                    w.writerow([n] + [f"{v:.8g}" for v in s])
-            timing_rows.append((method, set_name, len(names), seconds))
-            print(f"bench: colour-science {method} on {set_name}: {len(names)} samples, "
-                  f"{seconds / len(names) * 1e3:.2f} ms/sample", flush=True)
+                for i, s in zip(keep, spectra):
+                    w.writerow([names[i]] + [f"{v:.8g}" for v in s])
+            timing_rows.append((method, set_name, len(keep), seconds))
+            print(f"bench: colour-science {method} on {set_name}: {len(keep)} samples, "
+                  f"{seconds / len(keep) * 1e3:.2f} ms/sample", flush=True)
     with open(out_dir / "cs_timing.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(["method", "set", "samples", "seconds"])

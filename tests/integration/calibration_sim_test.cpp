@@ -41,6 +41,7 @@ sim::SceneConfig SphereBooth() {
   c.sphere.centres_mm = {{-95.0, 70.0}, {95.0, 70.0}, {-95.0, -70.0}, {95.0, -70.0}};
   c.sphere.supersampling = 6;
   c.sphere.psf_sigma_px = 0.7;
+  c.sphere.highlight_supersampling = 64;
   return c;
 }
 
@@ -68,6 +69,7 @@ std::optional<SphereRun> RunSphere(const sim::SceneConfig& c) {
     lf.file = f.file;
     lf.lamp = f.lamp.name;
     lf.luminance = calib::Luminance(f.image, sim->stack.white_level);
+    lf.clip_luminance = calib::ClipLuminance(f.image, sim->stack.white_level);
     frames.push_back(std::move(lf));
   }
   calib::LightsOptions opt;
@@ -79,7 +81,7 @@ std::optional<SphereRun> RunSphere(const sim::SceneConfig& c) {
   return SphereRun{std::move(*sim), std::move(*cal)};
 }
 
-// The sphere scene is rendered and calibrated once for the tests below (about 2 s).
+// The sphere scene is rendered and calibrated once for the tests below (about 5 s).
 const std::optional<SphereRun>& CachedSphereRun() {
   static const std::optional<SphereRun> run = RunSphere(SphereBooth());
   return run;
@@ -99,6 +101,7 @@ TEST(CalibrationSim, SphereScenePerspectiveDirectionsWithinHalfADegree) {
     ASSERT_EQ(lamp.samples.size(), 4u) << lamp.name;
     // Each sphere's direction against the true direction from its highlight point to the lamp.
     for (const calib::SphereSample& s : lamp.samples) {
+      EXPECT_TRUE(s.highlight_fitted) << lamp.name << " sphere " << s.sphere_index + 1;
       const Eigen::Vector3d l = (*truth.position_mm - s.surface_mm).normalized();
       worst_sample_deg = std::max(worst_sample_deg, calib::AngleDeg(s.direction, l));
     }
@@ -110,14 +113,13 @@ TEST(CalibrationSim, SphereScenePerspectiveDirectionsWithinHalfADegree) {
   std::printf("sphere scene (perspective, 4 balls): worst sphere direction %.3f deg, worst "
               "lamp direction at the centre %.3f deg, worst position %.2f %% of distance\n",
               worst_sample_deg, worst_centre_deg, 100.0 * worst_position);
-  // The calibration issue, item 6: directions within 0.5° (met: about 0.35° per ball, 0.1° at
-  // the canvas centre).  Positions: the issue asks 1 %; this scene gives about 4.5 % (the
-  // highlights are still about 0.1 px off, which the 14° ray spread amplifies about 40-fold),
-  // so only a regression bound of 6 % is asserted here until the highlight is located to
-  // about 0.03 px (see docs/calibration.md, "Against the simulator").
+  // The calibration issue, item 6: directions within 0.5° (measured 0.057° per ball, 0.012°
+  // at the canvas centre) and positions within 1 % of the lamp's distance (measured 0.53 %;
+  // it was 4.5 % while the simulator blurred after pixel integration and the highlight was a
+  // clipped plateau's centroid, 0.1 px off together: calibration_highlight_test.cpp).
   EXPECT_LT(worst_sample_deg, 0.5);
   EXPECT_LT(worst_centre_deg, 0.5);
-  EXPECT_LT(worst_position, 0.06);
+  EXPECT_LT(worst_position, 0.01);
 }
 
 // The true outline of each ball (the perspective cone cut by the canvas plane, written by the
