@@ -8,8 +8,6 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "estimator/basis.h"
 #include "estimator/basis_io.h"
 #include "estimator/estimator_report.h"
@@ -38,6 +36,8 @@ Status ValidateOptions(const EstimatorOptions& o) {
   if (!(o.highlight_fraction > 0.0)) return MakeError(ErrorCode::kInvalidArgument, "must be > 0", "options.highlight_fraction");
   if (!(o.saturation_fraction > 0.0 && o.saturation_fraction <= 1.0))
     return MakeError(ErrorCode::kInvalidArgument, "must be in (0, 1]", "options.saturation_fraction");
+  if (!(o.tile_direction_error_deg > 0.0 && o.tile_direction_error_deg <= 1.0))
+    return MakeError(ErrorCode::kInvalidArgument, "must be in (0, 1] degrees", "options.tile_direction_error_deg");
   if (o.specular_max_pixels < 1024) return MakeError(ErrorCode::kInvalidArgument, "must be ≥ 1024", "options.specular_max_pixels");
   return OkStatus();
 }
@@ -185,12 +185,7 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
   report.SetModel(model, camera.name, camera_note, illuminant_name, basis.source);
   report.SetOptions(options);
   report.AddTiming("total_ms", MsSince(t_start));
-  // The vectorised paths' shares (PassCounts::fast_path, fast_selection), added here until
-  // ReportBuilder::SetCounts (estimator_report.cpp, not this file's owner) lists them.
-  nlohmann::json report_json = nlohmann::json::parse(report.Json());
-  report_json["counts"]["fast_path"] = counts.fast_path;
-  report_json["counts"]["fast_selection"] = counts.fast_selection;
-  result.report_json = report_json.dump(2);
+  result.report_json = report.Json();
   ar.estimator_json = result.report_json;
   return result;
 }

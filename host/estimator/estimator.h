@@ -49,6 +49,10 @@ struct EstimatorOptions {
   double saturation_fraction = 0.98;  // raw ≥ this × white_level is clipped
   double noise_floor_codes = -1.0;    // (I − dark) below this is shadow; < 0: 5√2 σ_read of dark
   int specular_max_pixels = 4'000'000;  // the lobe fit samples a grid of at most this many
+  // Near lamps: directions are held constant over square geometry tiles whose direction error
+  // stays within this bound (FlatFieldSetup::Create; measured in docs/estimator.md "Near lamps:
+  // the tile bound").  Ignored for distant lamps.
+  double tile_direction_error_deg = 0.2;
   bool scalar_pass = false;  // benchmarks/tests only: every pixel through the scalar path, no
                              // vectorised fast path or selection (fast_pass.h; same results)
 };

@@ -81,6 +81,10 @@ void ReportBuilder::SetCounts(const PassCounts& c, const SelectionParams& p) {
   k["with_shadow_sample"] = c.shadowed;
   k["with_highlight_dropped"] = c.highlight;
   k["bounded_reflectance"] = c.bounded_reflectance;
+  // The vectorised paths' shares (fast_pass.h): pixels finished with every light kept, and
+  // pixels whose dropped lights the vectorised selection (fast_select.cpp) chose.
+  k["fast_path"] = c.fast_path;
+  k["fast_selection"] = c.fast_selection;
   k["mean_kept"] = c.pixels > 0 ? c.kept_sum / c.pixels : 0.0;
 }
 

@@ -23,9 +23,10 @@ void PrepareFastPathTile(const FlatFieldSetup& s, const SelectionParams& p, cons
       s.channels != 3 || n < 3 || n > kFastMaxLights || !solver.cached()) {
     return;
   }
-  // Near lamps with narrow geometry tiles (2 px on the simulated booth at 1 m) give blocks of a
-  // few pixels: the per-block set-up then costs more than it saves (measured: RunFastBlock 8 %
-  // of that pass for 0.16 % of its pixels finished), so those tiles stay scalar.
+  // Near lamps with narrow geometry tiles (2 px on the simulated booth at 1 m with the old
+  // 0.02° bound; 24 px with the 0.2° default) give blocks of a few pixels: the per-block set-up
+  // then costs more than it saves (measured at 2 px: RunFastBlock 8 % of that pass for 0.16 %
+  // of its pixels finished), so tiles under 16 px stay scalar.
   if (s.near_lights && s.tile_px < 16) return;
   uint8_t all[kFastMaxLights];
   for (int j = 0; j < n; ++j) all[j] = 1;

@@ -114,14 +114,27 @@ struct FastSelectionTable {
   int floor_count = 3;               // SolvePixel's floor on the kept count
   int cone_drops = 0;                // 0: the cone step is off
   int max_rejections = 0;            // 0: the residual step is off
+  // Near lamps (BuildTileSelectionTable): a subset is copied from the tile's lazy solver on
+  // first use, since a tile's pixels touch a few dozen of the 2^N subsets (filling all 512
+  // per 24 px tile cost more than the vectorised selection saved: measured 753 → 1013 ms).
+  SubsetSolver* lazy = nullptr;      // null: every subset is filled (the eager cache)
+  std::vector<uint8_t> filled;       // [mask], lazy only
+  bool enforce_cond = false;         // accept's √cond bound (SelectionParams)
+  float max_sqrt_cond = 0.0f;
 };
 void BuildFastSelectionTable(const FlatFieldSetup& setup, const SelectionParams& params,
                              const SubsetSolver& eager, FastSelectionTable& table);
+// Near lamps: the same table for one geometry tile, filled lazily from the tile's `solver`
+// (so SolvePixel of the tile's scalar pixels reads the very same solves); the table keeps its
+// memory from tile to tile.  Not enabled when the tile's fast path is off.
+void BuildTileSelectionTable(const FlatFieldSetup& setup, const SelectionParams& params,
+                             const FastPathTile& tile, SubsetSolver& solver, FastSelectionTable& table);
 
 // SolvePixel's cone and residual steps, vectorised with per-pixel kept masks, for the pixels
 // of the block that RunFastBlock did not finish but whose samples are all usable and that
 // have no w2 shadow (all lights start kept, as in the fast path).  Sets `selected`.
-void RunSelectionBlock(const FastPathTile& tile, const FastSelectionTable& table, int count, FastBlock& block);
+// `table` is written only when it is lazy (one per thread); the eager one is shared read-only.
+void RunSelectionBlock(const FastPathTile& tile, FastSelectionTable& table, int count, FastBlock& block);
 
 // Pixels x0 .. x0 + count − 1 (count ≤ kFastBlock) of row y, eqs (3), (4), (6)-(8).
 void RunFastBlock(const FlatFieldSetup& setup, const FastPathTile& tile, int x0, int count, int y,

@@ -9,6 +9,7 @@
 // (CMakeLists.txt), so the decisions (kept count, flags) are identical and every value is
 // bit-identical; the planes are compared exactly (kPlaneTolerance = 0).  A wrong decision
 // moves a normal by degrees; even a reordered sum shows up here as a named 1-ulp difference.
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -114,7 +115,8 @@ void CheckPassAgreement(const imaging::Stack& stack, EstimatorOptions fast_opt, 
   const auto& c = scalar->counts;
   EXPECT_EQ(c.fast_path, 0);
   EXPECT_EQ(c.fast_selection, 0);
-  // Distant lamps: some pixels drop lights in the vectorised selection (fast_select.cpp).
+  // Some pixels drop lights in the vectorised selection (fast_select.cpp): distant lamps, and
+  // near lamps on tiles of ≥ 16 px (the per-tile lazily filled table).
   if (expect_selection) {
     EXPECT_GT(fast->counts.fast_selection, 0);
   } else {
@@ -145,10 +147,50 @@ TEST(FastPass, AgreesWithScalarPathOnShadowsHighlightsAndClipping) {
 }
 
 TEST(FastPass, AgreesWithScalarPathWithNearLightsAndLuminance) {
-  // Near lamps: per-tile directions and lazily cached solves; luminance instead of G.
+  // Near lamps: per-tile directions, lazily cached solves and the per-tile selection table
+  // (filled on first use of a subset); luminance instead of G.
   EstimatorOptions o;
   o.use_luminance = true;
-  CheckPassAgreement(HardStack(true), o, false);  // near lamps: no flat cache
+  CheckPassAgreement(HardStack(true), o, true);
+}
+
+TEST(FastPass, NearLightTileBoundSetsTheTileAndKeepsTheScalarBits) {
+  // The tile bound (EstimatorOptions::tile_direction_error_deg) sizes the geometry tiles
+  // T = ⌊2·tol·z_min / pitch⌋ (flatfield.cpp); each tiling is checked against the scalar path
+  // with the same tiling.  A bound of 0.005° gives tiles under 16 px, which stay scalar: the
+  // fast path must then finish no pixel and the planes must still agree.
+  const auto stack = HardStack(true);
+  double z_min = 1e300;
+  for (const auto& f : stack.frames) z_min = std::min(z_min, f.lamp.position_mm->z());
+  for (const double bound_deg : {0.005, 0.05}) {
+    EstimatorOptions o;
+    o.tile_direction_error_deg = bound_deg;
+    auto setup = FlatFieldSetup::Create(stack, o);
+    ASSERT_TRUE(setup.ok()) << setup.error().ToString();
+    const double tol_rad = bound_deg * M_PI / 180.0;
+    const int expect_px = std::clamp(static_cast<int>(2.0 * tol_rad * z_min / stack.pixel_pitch_mm), 1, 32);
+    EXPECT_EQ(setup->tile_px, expect_px) << bound_deg;
+    // The reported error is the half-tile offset over z_min: within the bound by construction.
+    EXPECT_LE(setup->tile_direction_error_deg, bound_deg) << bound_deg;
+    if (setup->tile_px < 16) {
+      EstimatorOptions scalar_opt = o;
+      scalar_opt.scalar_pass = true;
+      auto fast = RunPass(stack, o);
+      auto scalar = RunPass(stack, scalar_opt);
+      ASSERT_TRUE(fast.ok() && scalar.ok());
+      EXPECT_EQ(fast->counts.fast_path + fast->counts.fast_selection, 0) << "tiles of " << setup->tile_px << " px";
+      ExpectArchivesAgree(fast->archive, scalar->archive);
+      ExpectQualityEqual(fast->quality, scalar->quality);
+    } else {
+      CheckPassAgreement(stack, o, true);
+    }
+  }
+  // Out of (0, 1]°: a clear error naming the field.
+  EstimatorOptions bad;
+  bad.tile_direction_error_deg = 0.0;
+  auto r = Estimate(stack, bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().where.find("tile_direction_error_deg"), std::string::npos) << r.error().ToString();
 }
 
 TEST(FastPass, EstimateAgreesIncludingReflectanceBoundsAndSpecularCandidates) {

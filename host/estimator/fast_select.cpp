@@ -2,10 +2,12 @@
 //
 // The pixels RunFastBlock hands on are mostly noise-level cone drops of clean Lambertian
 // pixels (on the benchmark stack 38 % of all pixels, 1-3 drops each).  Here each pixel keeps
-// its own kept-light bitmask; its subset's pseudo-inverse rows, 1 − h_jj and √cond come from
-// the flat copy of the eager cache (vector gathers), and every step of SolvePixel runs as
-// selects over the pixels of the block: the same operations in the same order, so the same
-// bits (FastPass.* tests).  Pixels with a w2 shadow or an unusable sample never come here.
+// its own kept-light bitmask; its subset's pseudo-inverse rows, 1 − h_jj and √cond come by
+// vector gathers from the flat copy of the eager cache (distant lamps) or from the geometry
+// tile's table, filled from the tile's lazy solver on first use of a subset (near lamps).
+// Every step of SolvePixel runs as selects over the pixels of the block: the same operations
+// in the same order, so the same bits (FastPass.* tests).  Pixels with a w2 shadow or an
+// unusable sample never come here.
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
@@ -13,6 +15,52 @@
 #include "estimator/fast_pass.h"
 
 namespace impasto::estimator {
+
+namespace {
+
+// Copies one subset's solve into the flat table; an unfilled solve gives zero entries, not
+// accepted (a lazy table reuses its memory, so nothing of an earlier tile may stay).
+void StoreSubset(uint32_t mask, const SubsetSolve& e, FastSelectionTable& t) {
+  const auto nu = static_cast<size_t>(t.lights);
+  if (e.pinv.size() != 3 * nu || e.hat.size() != nu) {  // never filled: not accepted
+    std::fill_n(t.pinv.begin() + static_cast<std::ptrdiff_t>(mask * 3 * nu), 3 * nu, 0.0f);
+    std::fill_n(t.one_minus_hat.begin() + static_cast<std::ptrdiff_t>(mask * nu), nu, 0.0f);
+    t.sqrt_cond[mask] = 0.0f;
+    t.accept[mask] = 0;
+    return;
+  }
+  std::copy(e.pinv.begin(), e.pinv.end(), t.pinv.begin() + static_cast<std::ptrdiff_t>(mask * 3 * nu));
+  for (size_t j = 0; j < nu; ++j) t.one_minus_hat[mask * nu + j] = 1.0f - e.hat[j];
+  t.sqrt_cond[mask] = std::min(e.sqrt_cond, kMaxReportedSqrtCond);
+  t.accept[mask] = e.solvable && (!t.enforce_cond || e.sqrt_cond <= t.max_sqrt_cond) ? 1 : 0;
+}
+
+void InitTable(int n, const SelectionParams& p, FastSelectionTable& t) {
+  const size_t masks = size_t{1} << n;
+  const auto nu = static_cast<size_t>(n);
+  t.lights = n;
+  t.pinv.assign(masks * 3 * nu, 0.0f);
+  t.one_minus_hat.assign(masks * nu, 0.0f);
+  t.sqrt_cond.assign(masks, 0.0f);
+  t.accept.assign(masks, 0);
+  t.enforce_cond = p.enforce_min_kept;
+  t.max_sqrt_cond = p.max_sqrt_cond;
+  t.floor_count = p.enforce_min_kept ? std::max(3, std::min(p.min_kept, n)) : 3;
+  t.cone_drops = p.specular_cone_cos < 1.0f ? p.specular_cone_drops : 0;
+  t.max_rejections = p.residual_rejection ? p.max_rejections : 0;
+}
+
+// Lazy table: the subset `mask` from the tile's solver, on first use.  Out of line, so the
+// vector loops stay free of it; called before any load of the entry.
+__attribute__((noinline)) void FillSubset(FastSelectionTable& t, uint32_t mask) {
+  if (t.filled[mask]) return;
+  uint8_t flags[kFastMaxLights];
+  for (int j = 0; j < t.lights; ++j) flags[j] = (mask >> j) & 1u;
+  StoreSubset(mask, t.lazy->Get(mask, flags), t);
+  t.filled[mask] = 1;
+}
+
+}  // namespace
 
 void BuildFastSelectionTable(const FlatFieldSetup& s, const SelectionParams& p, const SubsetSolver& eager,
                              FastSelectionTable& t) {
@@ -22,24 +70,23 @@ void BuildFastSelectionTable(const FlatFieldSetup& s, const SelectionParams& p, 
       s.near_lights || !eager.cached() || n < 3 || n > kFastMaxLights) {
     return;
   }
+  InitTable(n, p, t);
+  t.lazy = nullptr;
+  for (uint32_t mask = 0; mask < (1u << n); ++mask) StoreSubset(mask, eager.GetEager(mask), t);
+  t.enabled = true;
+}
+
+void BuildTileSelectionTable(const FlatFieldSetup& s, const SelectionParams& p, const FastPathTile& tile,
+                             SubsetSolver& solver, FastSelectionTable& t) {
+  t.enabled = false;
+  const int n = s.lights;
+  // PrepareFastPathTile has checked the rule, the channels, the light count and the cache.
+  if (!tile.enabled || !solver.cached() || n < 3 || n > kFastMaxLights) return;
   const size_t masks = size_t{1} << n;
-  const auto nu = static_cast<size_t>(n);
-  t.lights = n;
-  t.pinv.assign(masks * 3 * nu, 0.0f);
-  t.one_minus_hat.assign(masks * nu, 0.0f);
-  t.sqrt_cond.assign(masks, 0.0f);
-  t.accept.assign(masks, 0);
-  for (size_t mask = 0; mask < masks; ++mask) {
-    const SubsetSolve& e = eager.GetEager(static_cast<uint32_t>(mask));
-    if (e.pinv.size() != 3 * nu || e.hat.size() != nu) continue;  // never filled: not accepted
-    std::copy(e.pinv.begin(), e.pinv.end(), t.pinv.begin() + static_cast<std::ptrdiff_t>(mask * 3 * nu));
-    for (size_t j = 0; j < nu; ++j) t.one_minus_hat[mask * nu + j] = 1.0f - e.hat[j];
-    t.sqrt_cond[mask] = std::min(e.sqrt_cond, kMaxReportedSqrtCond);
-    t.accept[mask] = e.solvable && (!p.enforce_min_kept || e.sqrt_cond <= p.max_sqrt_cond) ? 1 : 0;
-  }
-  t.floor_count = p.enforce_min_kept ? std::max(3, std::min(p.min_kept, n)) : 3;
-  t.cone_drops = p.specular_cone_cos < 1.0f ? p.specular_cone_drops : 0;
-  t.max_rejections = p.residual_rejection ? p.max_rejections : 0;
+  if (t.lights != n || t.accept.size() != masks) InitTable(n, p, t);
+  // Unfilled entries are never read (FillSubset runs first), so only the marks are cleared.
+  t.filled.assign(masks, 0);
+  t.lazy = &solver;
   t.enabled = true;
 }
 
@@ -67,7 +114,7 @@ __attribute__((always_inline)) inline void FitMasked(const float* __restrict pin
 }  // namespace
 
 __attribute__((target_clones("avx512f", "avx2", "default")))
-void RunSelectionBlock(const FastPathTile& t, const FastSelectionTable& tab, int count, FastBlock& o) {
+void RunSelectionBlock(const FastPathTile& t, FastSelectionTable& tab, int count, FastBlock& o) {
   const int nl = tab.lights;
   int idx[kFastBlock];
   int m = 0;
@@ -102,9 +149,13 @@ void RunSelectionBlock(const FastPathTile& t, const FastSelectionTable& tab, int
     alb[k] = o.albedo[idx[k]];
   }
   bool stale = false;
-  const float* __restrict pinv = tab.pinv.data();
-  const float* __restrict omh_t = tab.one_minus_hat.data();
-  const int32_t* __restrict accept = tab.accept.data();
+  // Not __restrict: a lazy table (near lamps) is written by FillSubset between the loads.  The
+  // vectors are sized once per table, so the pointers stay valid.
+  const bool lazy = tab.lazy != nullptr;
+  if (lazy) FillSubset(tab, static_cast<uint32_t>(full));
+  const float* pinv = tab.pinv.data();
+  const float* omh_t = tab.one_minus_hat.data();
+  const int32_t* accept = tab.accept.data();
   const int floor_count = tab.floor_count;
   // bit_of[b + 1] = 1 << b, bit_of[0] = 0 (b = −1: nothing dropped): a gather, where a
   // variable shift would stop the vectoriser.
@@ -138,6 +189,9 @@ void RunSelectionBlock(const FastPathTile& t, const FastSelectionTable& tab, int
       }
     }
     int32_t any = 0;
+    if (lazy) {
+      for (int k = 0; k < m; ++k) FillSubset(tab, static_cast<uint32_t>(mask[k] & ~bit_of[best[k] + 1]));
+    }
     for (int k = 0; k < m; ++k) {
       const int32_t trial = mask[k] & ~bit_of[best[k] + 1];
       const int32_t take = (best[k] >= 0) & (cnt[k] - 1 >= floor_count) & (accept[trial] != 0);
@@ -204,6 +258,9 @@ void RunSelectionBlock(const FastPathTile& t, const FastSelectionTable& tab, int
         }
       }
       int32_t any_trying = 0;
+      if (lazy) {
+        for (int k = 0; k < m; ++k) FillSubset(tab, static_cast<uint32_t>(mask[k] & ~bit_of[best[k] + 1]));
+      }
       for (int k = 0; k < m; ++k) {
         const int32_t trial = mask[k] & ~bit_of[best[k] + 1];
         const int32_t go = trying[k] & (best[k] >= 0);
@@ -260,7 +317,7 @@ void RunSelectionBlock(const FastPathTile& t, const FastSelectionTable& tab, int
     }
   }
   alignas(64) float q[kFastBlock], sc[kFastBlock], rho[3][kFastBlock], sigma[3][kFastBlock];
-  const float* __restrict sc_t = tab.sqrt_cond.data();
+  const float* sc_t = tab.sqrt_cond.data();
   for (int k = 0; k < m; ++k) {
     sc[k] = sc_t[mask[k]];
     const float rms = std::sqrt(ss[k] / static_cast<float>(cnt[k])) / alb[k];

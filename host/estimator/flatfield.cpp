@@ -202,10 +202,11 @@ Result<FlatFieldSetup> FlatFieldSetup::Create(const imaging::Stack& stack,
   if (s.near_lights) {
     // Directions are held constant over a tile of T × T pixels; a lateral offset δ changes a
     // lamp's direction by at most δ / z_lamp, so T ≤ 2·tol·z_min / pitch keeps the error
-    // within tol = 0.02° (3.5e-4 rad) — 32 px for a lamp 1 m above a 0.2 mm pitch.
+    // within tol = EstimatorOptions::tile_direction_error_deg — at 0.02° (3.5e-4 rad) 3 px for
+    // a lamp 1 m above a 0.2 mm pitch, at most 32 px (the row band of the pass).
     double z_min = std::numeric_limits<double>::max();
     for (const auto& p : s.positions_mm) z_min = std::min(z_min, p.z());
-    const double tol_rad = 0.02 * M_PI / 180.0;
+    const double tol_rad = options.tile_direction_error_deg * M_PI / 180.0;
     s.tile_px = std::clamp(static_cast<int>(2.0 * tol_rad * z_min / s.pixel_pitch_mm), 1, 32);
     s.tile_direction_error_deg = 0.5 * s.tile_px * s.pixel_pitch_mm / z_min * 180.0 / M_PI;
   }

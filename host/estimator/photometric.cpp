@@ -172,7 +172,8 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
   TileConstants global_tile;
   if (!s.near_lights) FillTile(s, 0.5 * s.width, 0.5 * s.height, global_tile);
 
-  // Distant lamps: the eager cache flattened for the vectorised selection (fast_select.cpp).
+  // Distant lamps: the eager cache flattened for the vectorised selection (fast_select.cpp);
+  // near lamps build one table per tile in run_band (BuildTileSelectionTable).
   FastSelectionTable selection_table;
   if (!s.near_lights) BuildFastSelectionTable(s, params, shared_solver, selection_table);
 
@@ -195,6 +196,9 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
     TileConstants tile_storage;
     FastPathTile fast;
     std::unique_ptr<FastBlock> block;
+    // Near lamps: the vectorised selection's table, rebuilt per tile from the tile's solver.
+    FastSelectionTable tile_table;
+    FastSelectionTable* table = &selection_table;
     const int y0 = band * band_rows;
     const int y1 = std::min(s.height, y0 + band_rows);
     if (out.candidates) {  // at most one per grid pixel of the band: no regrowth
@@ -212,6 +216,10 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
       }
       PrepareFastPathTile(s, params, refl, *tile, *solver, fast);
       if (fast.enabled && !block) block = std::make_unique<FastBlock>();
+      if (s.near_lights) {
+        BuildTileSelectionTable(s, params, fast, *solver, tile_table);
+        table = &tile_table;
+      }
       for (int y = y0; y < y1; ++y) {
         // Outputs are written straight into the archive and quality planes through row
         // pointers (no per-pixel index arithmetic or temporaries).
@@ -282,7 +290,7 @@ Result<PassCounts> RunPhotometricPass(const FlatFieldSetup& s, const SelectionPa
         for (int xb = x0; xb < x1; xb += kFastBlock) {
           const int n = std::min(kFastBlock, x1 - xb);
           RunFastBlock(s, fast, xb, n, y, *block);
-          if (selection_table.enabled) RunSelectionBlock(fast, selection_table, n, *block);
+          if (table->enabled) RunSelectionBlock(fast, *table, n, *block);
           const FastBlock& b = *block;
           // Plain (vectorised) stores of every pixel of the block: right for those the fast
           // path finished (all lights kept, no flag) or the selection finished; the scalar

@@ -50,6 +50,7 @@ impasto_test(impasto_render_test
     ptm_test.cpp
     bad_input_test.cpp
     fast_kernel_test.cpp
+    render_command_test.cpp
   DEPS impasto_render
   TIMEOUT 60)
 # The simulator (added after render, host/CMakeLists.txt) is linked once every folder is

@@ -66,11 +66,32 @@ Status RunRenderCommand(const RenderCommand& a, std::string* summary) {
     return OkStatus();
   }
   IMPASTO_ASSIGN_OR_RETURN(const Canvas canvas, Canvas::FromArchive(archive));
-  IMPASTO_ASSIGN_OR_RETURN(const imaging::ImageF image, RenderDisplay(archive, canvas, cmfs, req));
-  IMPASTO_RETURN_IF_ERROR(WriteRender(image, a.out, write));
+  // PNG/TIFF: the fused path writes the file's codes in the render pass (sweep.h
+  // RenderDisplayInto); EXR keeps the float frame.
+  IMPASTO_ASSIGN_OR_RETURN(const int bits, FileCodeBits(a.out, write));
+  int width = 0, height = 0;
+  if (bits == 8) {
+    imaging::ImageU8 codes;
+    IMPASTO_RETURN_IF_ERROR(RenderDisplayInto(archive, canvas, cmfs, req, &codes));
+    IMPASTO_RETURN_IF_ERROR(WriteRender(codes, a.out, write));
+    width = codes.width();
+    height = codes.height();
+  } else if (bits == 16) {
+    imaging::ImageU16 codes;
+    IMPASTO_RETURN_IF_ERROR(RenderDisplayInto(archive, canvas, cmfs, req, &codes));
+    IMPASTO_RETURN_IF_ERROR(WriteRender(codes, a.out, write));
+    width = codes.width();
+    height = codes.height();
+  } else {
+    IMPASTO_ASSIGN_OR_RETURN(const imaging::ImageF image,
+                             RenderDisplay(archive, canvas, cmfs, req));
+    IMPASTO_RETURN_IF_ERROR(WriteRender(image, a.out, write));
+    width = image.width();
+    height = image.height();
+  }
   if (summary) {
-    *summary = "wrote " + a.out + " (" + std::to_string(image.width()) + "x" +
-               std::to_string(image.height()) + ", " + OutputSpaceName(req.colour.space) +
+    *summary = "wrote " + a.out + " (" + std::to_string(width) + "x" + std::to_string(height) +
+               ", " + OutputSpaceName(req.colour.space) +
                (archive.specular.present ? ", varnish lobe on)" : ", archive has no lobe)");
   }
   return OkStatus();

@@ -69,9 +69,9 @@ Status WriteOne(OIIO::ImageOutput* out, const fs::path& temp, const fs::path& ta
   return OkStatus();
 }
 
-OIIO::ImageSpec SpecFor(const imaging::ImageF& image, OIIO::TypeDesc type,
-                        const WriteOptions& options, bool integer_file) {
-  OIIO::ImageSpec spec(image.width(), image.height(), 3, type);
+OIIO::ImageSpec SpecFor(int width, int height, OIIO::TypeDesc type, const WriteOptions& options,
+                        bool integer_file) {
+  OIIO::ImageSpec spec(width, height, 3, type);
   spec.attribute("oiio:ColorSpace", OiioColorSpace(options.space, integer_file));
   spec.attribute("ImageDescription", std::string("impasto render, ") +
                                          OutputSpaceName(options.space) +
@@ -82,7 +82,81 @@ OIIO::ImageSpec SpecFor(const imaging::ImageF& image, OIIO::TypeDesc type,
   return spec;
 }
 
+// Opens an OIIO writer on the atomic temporary of `path`, writes the pixels and commits.
+// `pixel_type` is the file's own type: OIIO would rescale 16-bit codes handed as 8 bits.
+Status WriteAtomically(const fs::path& path, const OIIO::ImageSpec& spec,
+                       OIIO::TypeDesc pixel_type, const void* pixels) {
+  AtomicOutput atomic(path);
+  auto out = OIIO::ImageOutput::create(atomic.temp_path().string());
+  if (!out) {
+    return MakeError(ErrorCode::kUnsupported, "no OpenImageIO writer: " + OIIO::geterror(),
+                     path.string());
+  }
+  IMPASTO_RETURN_IF_ERROR(WriteOne(out.get(), atomic.temp_path(), path, spec, pixel_type, pixels,
+                                   OIIO::ImageOutput::Create));
+  if (!out->close()) {
+    return MakeError(ErrorCode::kIo, "close failed: " + out->geterror(), path.string());
+  }
+  return atomic.Commit();
+}
+
+// An integer file of `bits` (8 or 16) from codes of that depth.
+Status WriteCodes(int width, int height, int bits, const void* codes, const fs::path& path,
+                  const WriteOptions& options) {
+  const bool png = Lower(path.extension().string()) == ".png";
+  OIIO::ImageSpec spec = SpecFor(width, height,
+                                 bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8,
+                                 options, true);
+  if (!png) spec.attribute("compression", "zip");
+  return WriteAtomically(path, spec, bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16,
+                         codes);
+}
+
+template <typename T>
+Status WriteCodeImage(const imaging::Image<T>& codes, const fs::path& path,
+                      const WriteOptions& options) {
+  constexpr int kBits = sizeof(T) == 1 ? 8 : 16;
+  IMPASTO_ASSIGN_OR_RETURN(const int file_bits, FileCodeBits(path, options));
+  if (file_bits == 0) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "an EXR holds floats, not quantised codes (write the float frame)",
+                     path.string());
+  }
+  if (file_bits != kBits) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "frame has " + std::to_string(kBits) + "-bit codes, the file takes " +
+                         std::to_string(file_bits),
+                     path.string());
+  }
+  if (codes.empty() || codes.channels() != 3) {
+    return MakeError(ErrorCode::kInvalidArgument, "expected a non-empty 3-channel image",
+                     path.string());
+  }
+  return WriteCodes(codes.width(), codes.height(), kBits, codes.data(), path, options);
+}
+
 }  // namespace
+
+Result<int> FileCodeBits(const fs::path& path, const WriteOptions& options) {
+  IMPASTO_RETURN_IF_ERROR(ValidateRenderPath(path));
+  const std::string ext = Lower(path.extension().string());
+  if (ext == ".exr") return 0;
+  if (ext != ".png") return 16;  // TIFF is always 16-bit
+  if (options.png_bits != 8 && options.png_bits != 16) {
+    return MakeError(ErrorCode::kInvalidArgument, "PNG depth must be 8 or 16", "--bits");
+  }
+  return options.png_bits;
+}
+
+Status WriteRender(const imaging::ImageU8& codes, const fs::path& path,
+                   const WriteOptions& options) {
+  return WriteCodeImage(codes, path, options);
+}
+
+Status WriteRender(const imaging::ImageU16& codes, const fs::path& path,
+                   const WriteOptions& options) {
+  return WriteCodeImage(codes, path, options);
+}
 
 std::vector<uint16_t> Quantise(const imaging::ImageF& image, OutputSpace space, int bits) {
   const double max = bits == 16 ? 65535.0 : 255.0;
@@ -109,52 +183,47 @@ Status ValidateRenderPath(const fs::path& path) {
 
 Status WriteRender(const imaging::ImageF& image, const fs::path& path,
                    const WriteOptions& options) {
-  IMPASTO_RETURN_IF_ERROR(ValidateRenderPath(path));
+  IMPASTO_ASSIGN_OR_RETURN(const int bits, FileCodeBits(path, options));
   IMPASTO_RETURN_IF_ERROR(CheckFinite(image, path));
-  const std::string ext = Lower(path.extension().string());
-  const bool png = ext == ".png", exr = ext == ".exr";
-  if (png && options.png_bits != 8 && options.png_bits != 16) {
-    return MakeError(ErrorCode::kInvalidArgument, "PNG depth must be 8 or 16", "--bits");
-  }
-  AtomicOutput atomic(path);
-  auto out = OIIO::ImageOutput::create(atomic.temp_path().string());
-  if (!out) {
-    return MakeError(ErrorCode::kUnsupported, "no OpenImageIO writer: " + OIIO::geterror(),
-                     path.string());
-  }
-  if (exr) {
-    OIIO::ImageSpec spec = SpecFor(image, OIIO::TypeDesc::FLOAT, options, false);
+  if (bits == 0) {
+    OIIO::ImageSpec spec =
+        SpecFor(image.width(), image.height(), OIIO::TypeDesc::FLOAT, options, false);
     const auto chroma = Chromaticities(options.space);
     spec.attribute("chromaticities", OIIO::TypeDesc(OIIO::TypeDesc::FLOAT, 8), chroma.data());
     spec.attribute("compression", "zip");
-    IMPASTO_RETURN_IF_ERROR(WriteOne(out.get(), atomic.temp_path(), path, spec,
-                                     OIIO::TypeDesc::FLOAT, image.data(),
-                                     OIIO::ImageOutput::Create));
-  } else {
-    const int bits = png ? options.png_bits : 16;
-    const std::vector<uint16_t> q = Quantise(image, options.space, bits);
-    OIIO::ImageSpec spec =
-        SpecFor(image, bits == 16 ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::UINT8, options, true);
-    if (!png) spec.attribute("compression", "zip");
-    // Hand OIIO the codes in the file's own type: it would rescale 16-bit codes to 8 bits.
-    std::vector<uint8_t> narrow(q.begin(), bits == 8 ? q.end() : q.begin());
-    IMPASTO_RETURN_IF_ERROR(WriteOne(
-        out.get(), atomic.temp_path(), path, spec,
-        bits == 8 ? OIIO::TypeDesc::UINT8 : OIIO::TypeDesc::UINT16,
-        bits == 8 ? static_cast<const void*>(narrow.data()) : static_cast<const void*>(q.data()),
-        OIIO::ImageOutput::Create));
+    return WriteAtomically(path, spec, OIIO::TypeDesc::FLOAT, image.data());
   }
-  if (!out->close()) {
-    return MakeError(ErrorCode::kIo, "close failed: " + out->geterror(), path.string());
-  }
-  return atomic.Commit();
+  const std::vector<uint16_t> q = Quantise(image, options.space, bits);
+  if (bits == 16) return WriteCodes(image.width(), image.height(), 16, q.data(), path, options);
+  const std::vector<uint8_t> narrow(q.begin(), q.end());
+  return WriteCodes(image.width(), image.height(), 8, narrow.data(), path, options);
 }
 
 Status WriteAnimation(const std::vector<imaging::ImageF>& frames, const fs::path& path,
                       const WriteOptions& options, double frames_per_second) {
   if (frames.empty()) return MakeError(ErrorCode::kInvalidArgument, "no frames", path.string());
+  std::vector<imaging::ImageU8> codes;
+  codes.reserve(frames.size());
   for (const auto& f : frames) {
     IMPASTO_RETURN_IF_ERROR(CheckFinite(f, path));
+    if (!f.SameShape(frames.front())) {
+      return MakeError(ErrorCode::kInvalidArgument, "frames differ in size", path.string());
+    }
+    const std::vector<uint16_t> q = Quantise(f, options.space, 8);
+    imaging::ImageU8& c = codes.emplace_back(f.width(), f.height(), 3);
+    std::copy(q.begin(), q.end(), c.data());
+  }
+  return WriteAnimation(codes, path, options, frames_per_second);
+}
+
+Status WriteAnimation(const std::vector<imaging::ImageU8>& frames, const fs::path& path,
+                      const WriteOptions& options, double frames_per_second) {
+  if (frames.empty()) return MakeError(ErrorCode::kInvalidArgument, "no frames", path.string());
+  for (const auto& f : frames) {
+    if (f.empty() || f.channels() != 3) {
+      return MakeError(ErrorCode::kInvalidArgument, "expected non-empty 3-channel frames",
+                       path.string());
+    }
     if (!f.SameShape(frames.front())) {
       return MakeError(ErrorCode::kInvalidArgument, "frames differ in size", path.string());
     }
@@ -172,7 +241,8 @@ Status WriteAnimation(const std::vector<imaging::ImageF>& frames, const fs::path
   WriteOptions eight = options;
   eight.png_bits = 8;
   for (size_t i = 0; i < frames.size(); ++i) {
-    OIIO::ImageSpec spec = SpecFor(frames[i], OIIO::TypeDesc::UINT8, eight, true);
+    OIIO::ImageSpec spec =
+        SpecFor(frames[i].width(), frames[i].height(), OIIO::TypeDesc::UINT8, eight, true);
     const int fps[2] = {static_cast<int>(std::lround(frames_per_second * 100)), 100};
     spec.attribute("FramesPerSecond", OIIO::TypeRational, fps);
     spec.attribute("gif:LoopCount", 0);  // 0 = loop forever
@@ -186,9 +256,7 @@ Status WriteAnimation(const std::vector<imaging::ImageF>& frames, const fs::path
                             OIIO::ImageOutput::AppendSubimage)) {
       return MakeError(ErrorCode::kIo, "cannot append frame: " + out->geterror(), path.string());
     }
-    const std::vector<uint16_t> q = Quantise(frames[i], options.space, 8);
-    std::vector<uint8_t> bytes(q.begin(), q.end());
-    if (!out->write_image(OIIO::TypeDesc::UINT8, bytes.data())) {
+    if (!out->write_image(OIIO::TypeDesc::UINT8, frames[i].data())) {
       return MakeError(ErrorCode::kIo, "write failed: " + out->geterror(), path.string());
     }
   }

@@ -24,8 +24,26 @@ struct WriteOptions {
 Status WriteRender(const imaging::ImageF& image, const std::filesystem::path& path,
                    const WriteOptions& options);
 
+// Frames already quantised by the fused path (fast_render.h RenderFrameInto with
+// FrameOutputFor): written as they are, same tags and atomicity as WriteRender.  .png takes
+// either depth (it must match png_bits), .tif/.tiff 16-bit only; .exr is refused (it holds
+// floats: use WriteRender).
+Status WriteRender(const imaging::ImageU8& codes, const std::filesystem::path& path,
+                   const WriteOptions& options);
+Status WriteRender(const imaging::ImageU16& codes, const std::filesystem::path& path,
+                   const WriteOptions& options);
+
+// The code depth WriteRender gives `path`: 8 or 16 for integer files, 0 for EXR (floats).
+// Unknown extensions are an error (ValidateRenderPath).
+Result<int> FileCodeBits(const std::filesystem::path& path, const WriteOptions& options);
+
 // The frames as one animated file (.gif: 8-bit, OpenImageIO's GIF writer, looping).
 Status WriteAnimation(const std::vector<imaging::ImageF>& frames,
+                      const std::filesystem::path& path, const WriteOptions& options,
+                      double frames_per_second);
+
+// The same from 8-bit frames already quantised with the space's transfer.
+Status WriteAnimation(const std::vector<imaging::ImageU8>& frames,
                       const std::filesystem::path& path, const WriteOptions& options,
                       double frames_per_second);
 

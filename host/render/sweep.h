@@ -27,8 +27,21 @@ struct DisplayRequest {
 };
 
 // Renders in CIE 1931 XYZ and converts to the output space (colour_out.h): linear values.
+// The output matrix is folded into the lamps' operators (fast_render.h RenderFrameInto), so
+// the frame is written once; it matches RenderInto + ApplyMatrix to float rounding.
 Result<imaging::ImageF> RenderDisplay(const archive::Archive& archive, const Canvas& canvas,
                                       const spectral::Cmfs& cmfs, const DisplayRequest& request);
+// The same request rendered straight into the codes of an 8- or 16-bit file by the fused
+// path (fast_render.h RenderFrameInto): the linear output matrix 2^EV · M_space · A (exposure
+// and adaptation included, colour_out.h) folded into the lamps' operators, then the sRGB
+// transfer for sRGB/P3 and the quantisation of render_io.h Quantise in the same pass.  Within
+// one code of Quantise of RenderInto + ApplyMatrix on every pixel (render_command_test.cpp).
+Status RenderDisplayInto(const archive::Archive& archive, const Canvas& canvas,
+                         const spectral::Cmfs& cmfs, const DisplayRequest& request,
+                         imaging::ImageU8* frame);
+Status RenderDisplayInto(const archive::Archive& archive, const Canvas& canvas,
+                         const spectral::Cmfs& cmfs, const DisplayRequest& request,
+                         imaging::ImageU16* frame);
 
 enum class SweepKind { kLight, kView };
 struct Sweep {
@@ -47,7 +60,8 @@ DisplayRequest SweepFrame(const DisplayRequest& base, const Sweep& sweep, int i)
 std::filesystem::path FramePath(const std::filesystem::path& out, int i);
 
 // Renders every frame first (so a failure leaves no partial sequence), then writes them, and
-// the animation when `animation` is given.
+// the animation when `animation` is given.  PNG/TIFF frames (and the GIF) come from the
+// fused path, EXR frames from RenderDisplay.
 Status WriteSweep(const archive::Archive& archive, const spectral::Cmfs& cmfs,
                   const DisplayRequest& base, const Sweep& sweep,
                   const std::filesystem::path& out, const WriteOptions& write,
