@@ -3,6 +3,7 @@
 //   impasto reconstruct STACK -o ARCHIVE.exr [--method none|paper|robust] [--lights 52,92,...]
 //                       [--report report.json] [--no-specular] [--luminance]
 //                       [--refine-specular] [--camera NAME] [--basis-set NAME] [--threads N]
+//                       [--tile-error-deg D]
 //
 // STACK is a manifest directory (or manifest.json), a DiLiGenT object folder or an RTI .lp
 // file/folder (imaging::ReadStack detects which).  The archive and the report are written
@@ -11,6 +12,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -38,6 +40,7 @@ struct ReconstructFlags {
   std::string basis_set;
   std::string calibration;
   int threads = 0;
+  std::optional<double> tile_error_deg;  // unset: the estimator's default
 };
 
 Result<estimator::Selection> ParseMethod(const std::string& m) {
@@ -74,6 +77,7 @@ Status RunReconstruct(const ReconstructFlags& f) {
   // An explicit --basis-set overrides the bundle's basis; otherwise the bundle's is used.
   if (f.basis_set.empty() && !bundle_basis.empty()) opt.basis_csv = bundle_basis.string();
   opt.threads = f.threads;
+  if (f.tile_error_deg) opt.tile_direction_error_deg = *f.tile_error_deg;
   IMPASTO_ASSIGN_OR_RETURN(estimator::EstimateResult result, estimator::Estimate(stack, opt));
   if (!calibration_version.empty()) result.archive.calibration_version = calibration_version;
   IMPASTO_RETURN_IF_ERROR(archive::WriteArchive(result.archive, f.out));
@@ -116,6 +120,9 @@ void Register_reconstruct(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--camera", flags->camera, "Camera sensitivities (name or CSV) overriding the stack's");
   sub->add_option("--basis-set", flags->basis_set, "Reflectance set for the PCA basis (default booth basis)");
   sub->add_option("--threads", flags->threads, "Worker threads (0 = all cores)");
+  sub->add_option("--tile-error-deg", flags->tile_error_deg,
+                  "Near lamps: bound on the lamp-direction error of a geometry tile, in (0, 1] deg "
+                  "(default 0.2; docs/estimator.md, \"Near lamps: the tile bound\")");
   sub->add_option("--calibration", flags->calibration,
                   "Calibration bundle (a version directory, or a root whose 'current' is used)");
   sub->callback([flags, &ctx] {
