@@ -2,6 +2,7 @@
 #include <chrono>
 
 #include "archive/archive.h"
+#include "common/elapsed.h"
 #include "daemon/job_steps.h"
 #include "estimator/estimator.h"
 #include "render/exports.h"
@@ -11,11 +12,7 @@
 namespace impasto::daemon {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 Status CheckNotCancelled(const JobContext& ctx) {
   if (ctx.progress->cancel.load()) return MakeError(ErrorCode::kInternal, "stopped", "stop request");

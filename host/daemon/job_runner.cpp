@@ -7,6 +7,7 @@
 #include <sstream>
 #include <thread>
 
+#include "common/elapsed.h"
 #include "daemon/frame_check.h"
 #include "daemon/job_steps.h"
 #include "protocol/messages.h"
@@ -14,11 +15,7 @@
 namespace impasto::daemon {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 // A stop or a lost link ends the capture at the next check, at most 10 ms later.
 Status CheckAlive(const JobContext& ctx) {

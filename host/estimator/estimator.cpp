@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "common/elapsed.h"
 #include "estimator/basis.h"
 #include "estimator/basis_io.h"
 #include "estimator/estimator_report.h"
@@ -21,11 +22,7 @@ namespace impasto::estimator {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double MsSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 Status ValidateOptions(const EstimatorOptions& o) {
   if (!(o.w1 > 0.0 && std::isfinite(o.w1))) return MakeError(ErrorCode::kInvalidArgument, "must be > 0", "options.w1");

@@ -7,6 +7,7 @@
 #include <netinet/tcp.h>
 #include <poll.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <sys/un.h>
 #include <termios.h>
 #include <unistd.h>
@@ -27,6 +28,8 @@ class FdTransport : public Transport {
  public:
   FdTransport(int fd, std::string description) : fd_(fd), description_(std::move(description)) {
     if (pipe2(wake_, O_CLOEXEC | O_NONBLOCK) != 0) wake_[0] = wake_[1] = -1;
+    struct stat st {};
+    is_socket_ = ::fstat(fd_, &st) == 0 && S_ISSOCK(st.st_mode);
   }
   ~FdTransport() override {
     ::close(fd_);
@@ -57,7 +60,10 @@ class FdTransport : public Transport {
   Status Write(const uint8_t* data, size_t len) override {
     size_t off = 0;
     while (off < len) {
-      ssize_t n = ::write(fd_, data + off, len - off);
+      // A socket whose peer has gone must give EPIPE, not SIGPIPE: a library may not kill
+      // its process (the CLI, a test) because a controller went away.
+      ssize_t n = is_socket_ ? ::send(fd_, data + off, len - off, MSG_NOSIGNAL)
+                             : ::write(fd_, data + off, len - off);
       if (n < 0 && errno == EINTR) continue;
       if (n < 0 && errno == EAGAIN) {
         pollfd p{fd_, POLLOUT, 0};
@@ -82,6 +88,7 @@ class FdTransport : public Transport {
  private:
   int fd_;
   int wake_[2] = {-1, -1};
+  bool is_socket_ = false;  // send(MSG_NOSIGNAL) instead of write(2)
   std::string description_;
 };
 

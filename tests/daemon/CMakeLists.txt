@@ -3,7 +3,7 @@
 if(TARGET impasto AND TARGET impasto-fw-sim AND TARGET impastod AND IMPASTO_WITH_MODBUS)
   impasto_test(impasto_daemon_integration_test
     SOURCES daemon_fixture.cpp daemon_integration_test.cpp
-    DEPS impasto_daemon PkgConfig::LIBMODBUS nlohmann_json::nlohmann_json
+    DEPS impasto_daemon impasto_test_support PkgConfig::LIBMODBUS nlohmann_json::nlohmann_json
     TIMEOUT 60)
   target_compile_definitions(impasto_daemon_integration_test PRIVATE
     IMPASTO_CLI="$<TARGET_FILE:impasto>"

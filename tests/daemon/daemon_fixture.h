@@ -17,25 +17,11 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "child_process.h"
+
 namespace impasto::daemon_test {
 
-// A child process stopped by its own pid only.
-class Child {
- public:
-  Child() = default;
-  ~Child() { Kill(); }
-  Child(const Child&) = delete;
-  Child& operator=(const Child&) = delete;
-  bool Start(const std::vector<std::string>& argv, const std::filesystem::path& log);
-  void Signal(int sig) const;
-  // Waits for the exit; the exit code, or -1 on timeout (the child is left running).
-  int Wait(std::chrono::milliseconds timeout);
-  void Kill();  // SIGKILL and reap (no-op when not running)
-  bool running() const { return pid_ > 0; }
-
- private:
-  pid_t pid_ = -1;
-};
+using Child = test_support::ChildProcess;  // stopped by its own pid only
 
 // libmodbus client of the daemon's panel (protocol/modbus.md).
 class PanelClient {

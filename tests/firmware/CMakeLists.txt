@@ -1,12 +1,9 @@
 # Lamp-controller integration tests: the client against impasto-fw-sim, the real ELF under
 # qemu-system-arm, and a short libFuzzer run of the decoder and core.
-add_library(impasto_fw_test_support STATIC child_process.cpp)
-target_include_directories(impasto_fw_test_support PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-impasto_warnings(impasto_fw_test_support)
 
 impasto_test(impasto_fw_sim_test
   SOURCES sim_test.cpp sim_link_test.cpp sim_transport_test.cpp client_fault_test.cpp
-  DEPS impasto_rig impasto_fw_test_support
+  DEPS impasto_rig impasto_test_support
   TIMEOUT 30)
 target_compile_definitions(impasto_fw_sim_test PRIVATE
   IMPASTO_FW_SIM="$<TARGET_FILE:impasto-fw-sim>")

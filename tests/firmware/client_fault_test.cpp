@@ -11,6 +11,10 @@
 #include "rig/rig_client.h"
 
 namespace impasto::fw_test {
+
+using test_support::ChildProcess;
+using test_support::TempDir;
+using test_support::WaitForPath;
 namespace {
 
 // Accepts one client and answers every command frame with respond(frame, fd).
@@ -88,7 +92,7 @@ TEST(ClientFaults, SurvivesGarbageAroundEveryReply) {
       b = static_cast<uint8_t>(x >> 24);
     }
     junk.push_back(0);
-    [[maybe_unused]] ssize_t w = write(fd, junk.data(), junk.size());
+    [[maybe_unused]] ssize_t w = send(fd, junk.data(), junk.size(), MSG_NOSIGNAL);
     uint8_t p[IMPASTO_MAX_PAYLOAD];
     if (f.msg_id == IMPASTO_MSG_IDENTIFY) {
       ReplyIdentify(f, fd, impasto_schema_hash());

@@ -44,7 +44,8 @@ inline int ListenUnix(const std::string& path) {
 inline bool SendFrame(int fd, uint8_t seq, uint8_t id, const uint8_t* p, size_t n) {
   uint8_t buf[IMPASTO_MAX_ENCODED];
   size_t len = impasto_frame_encode(seq, id, p, n, buf, sizeof buf);
-  return write(fd, buf, len) == static_cast<ssize_t>(len);
+  // MSG_NOSIGNAL: a peer that has closed gives false here, not a SIGPIPE that kills the test.
+  return send(fd, buf, len, MSG_NOSIGNAL) == static_cast<ssize_t>(len);
 }
 
 // Reads frames until one with `seq` arrives (events are skipped) or the timeout passes.

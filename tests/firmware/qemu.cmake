@@ -3,7 +3,7 @@ find_program(IMPASTO_QEMU_ARM qemu-system-arm)
 if(TARGET impasto_fw_stm32f405 AND IMPASTO_QEMU_ARM)
   impasto_test(impasto_fw_qemu_test
     SOURCES qemu_test.cpp
-    DEPS impasto_rig impasto_fw_test_support
+    DEPS impasto_rig impasto_test_support
     TIMEOUT 60)
   target_compile_definitions(impasto_fw_qemu_test PRIVATE
     IMPASTO_QEMU_ARM="${IMPASTO_QEMU_ARM}" IMPASTO_FW_ELF="${IMPASTO_FW_ELF}")

@@ -25,6 +25,10 @@
   } while (0)
 
 namespace impasto::fw_test {
+
+using test_support::ChildProcess;
+using test_support::TempDir;
+using test_support::WaitForPath;
 namespace {
 
 using rig::RigEvent;

@@ -14,6 +14,10 @@
 #include "rig/rig_client.h"
 
 namespace impasto::fw_test {
+
+using test_support::ChildProcess;
+using test_support::TempDir;
+using test_support::WaitForPath;
 namespace {
 
 using rig::RigClient;

@@ -11,6 +11,10 @@
 #include "rig/rig_client.h"
 
 namespace impasto::fw_test {
+
+using test_support::ChildProcess;
+using test_support::TempDir;
+using test_support::WaitForPath;
 namespace {
 
 using std::chrono::milliseconds;

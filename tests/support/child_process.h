@@ -1,5 +1,6 @@
-// A child process for integration tests (the simulator, QEMU): started with fork/exec,
-// always stopped by its own pid (SIGTERM, then SIGKILL after a grace period).
+// A child process for integration tests (the lamp-controller simulator, QEMU, impastod):
+// started with fork/exec, always stopped by its own pid (SIGTERM, then SIGKILL after a grace
+// period), never by name, so parallel tests cannot stop each other's processes.
 #pragma once
 
 #include <sys/types.h>
@@ -9,7 +10,7 @@
 #include <string>
 #include <vector>
 
-namespace impasto::fw_test {
+namespace impasto::test_support {
 
 class ChildProcess {
  public:
@@ -21,6 +22,11 @@ class ChildProcess {
   // stdout and stderr go to `log` (appended) when given.
   bool Start(const std::vector<std::string>& argv, const std::filesystem::path& log = {});
   void Stop(std::chrono::milliseconds grace = std::chrono::milliseconds(2000));
+  void Signal(int sig) const;  // no-op when not running
+  // Waits for the exit: the exit code (128 + signal when killed), or -1 on timeout (the
+  // child is left running).
+  int Wait(std::chrono::milliseconds timeout);
+  void Kill();  // SIGKILL and reap; no-op when not running
   bool running() const { return pid_ > 0; }
   pid_t pid() const { return pid_; }
 
@@ -42,4 +48,4 @@ class TempDir {
 // Waits until `path` exists (a socket the child creates) or the timeout passes.
 bool WaitForPath(const std::filesystem::path& path, std::chrono::milliseconds timeout);
 
-}  // namespace impasto::fw_test
+}  // namespace impasto::test_support

@@ -8,7 +8,7 @@
 #include <cstdlib>
 #include <thread>
 
-namespace impasto::fw_test {
+namespace impasto::test_support {
 
 bool ChildProcess::Start(const std::vector<std::string>& argv, const std::filesystem::path& log) {
   std::vector<char*> args;
@@ -48,6 +48,30 @@ void ChildProcess::Stop(std::chrono::milliseconds grace) {
   pid_ = -1;
 }
 
+void ChildProcess::Signal(int sig) const {
+  if (pid_ > 0) kill(pid_, sig);
+}
+
+int ChildProcess::Wait(std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (pid_ > 0 && std::chrono::steady_clock::now() < end) {
+    int status = 0;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  return -1;
+}
+
+void ChildProcess::Kill() {
+  if (pid_ <= 0) return;
+  kill(pid_, SIGKILL);
+  waitpid(pid_, nullptr, 0);
+  pid_ = -1;
+}
+
 TempDir::TempDir() {
   std::string tmpl = (std::filesystem::temp_directory_path() / "impasto_fw_XXXXXX").string();
   char* made = mkdtemp(tmpl.data());
@@ -68,4 +92,4 @@ bool WaitForPath(const std::filesystem::path& path, std::chrono::milliseconds ti
   return false;
 }
 
-}  // namespace impasto::fw_test
+}  // namespace impasto::test_support
