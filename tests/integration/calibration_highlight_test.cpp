@@ -18,6 +18,7 @@
 #include "calib/geometry.h"
 #include "calib/sphere.h"
 #include "sim/simulate.h"
+#include "sim_camera.h"
 
 namespace impasto {
 namespace {
@@ -41,14 +42,7 @@ sim::SceneConfig Booth(bool saturated) {
   return c;
 }
 
-calib::CameraModel CameraOf(const sim::SceneConfig& c) {
-  calib::CameraModel cam;
-  cam.width_px = c.width;
-  cam.height_px = c.height;
-  cam.pixel_pitch_mm = c.pixel_pitch_mm;
-  cam.camera_distance_mm = c.camera_distance_mm;
-  return cam;
-}
+using integration::CameraOf;
 
 Eigen::Vector3d Vec3(const json& j) { return {j[0].get<double>(), j[1].get<double>(), j[2].get<double>()}; }
 Eigen::Vector2d Vec2(const json& j) { return {j[0].get<double>(), j[1].get<double>()}; }

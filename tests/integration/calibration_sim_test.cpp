@@ -17,6 +17,7 @@
 #include "calib/linearity.h"
 #include "calib/sphere.h"
 #include "sim/simulate.h"
+#include "sim_camera.h"
 
 namespace impasto {
 namespace {
@@ -45,14 +46,7 @@ sim::SceneConfig SphereBooth() {
   return c;
 }
 
-calib::CameraModel CameraOf(const sim::SceneConfig& c) {
-  calib::CameraModel cam;
-  cam.width_px = c.width;
-  cam.height_px = c.height;
-  cam.pixel_pitch_mm = c.pixel_pitch_mm;
-  cam.camera_distance_mm = c.camera_distance_mm;
-  return cam;
-}
+using integration::CameraOf;
 
 struct SphereRun {
   sim::Simulation sim;
