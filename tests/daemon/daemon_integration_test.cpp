@@ -84,7 +84,10 @@ TEST_F(BoothTest, JobRunsFromSpoolToArchiveWithPanelDoseAndLampsOff) {
   const double err = MeanNormalErrorDeg(*a, stack_dir_ / "truth" / "normals.exr");
   std::printf("mean normal error %.3f deg, capture %.0f ms, estimate %.0f ms\n", err,
               result["capture_ms"].get<double>(), result["estimate_ms"].get<double>());
-  EXPECT_LT(err, 1.0);
+  // Measured 0.640° (seeded simulation, 160×120): the same as reconstructing the stack with
+  // the simulator's own white boards (0.638°).  0.721° came out while the bundle's
+  // dark-subtracted boards lost the dark a second time; the 0.7° bound catches that.
+  EXPECT_LT(err, 0.7);
   EXPECT_TRUE(fs::exists(out_ / "painting1" / "preview.png"));
 
   // Dose: one line per lamp; the host held each lamp at least settle + exposure (60 + 30 ms)
