@@ -42,6 +42,15 @@ class CoreTest : public ::testing::Test {
     uint8_t p[8];
     return Command(IMPASTO_MSG_CLEAR_SHUTDOWN, p, impasto_encode_clear_shutdown(&m, p, sizeof p));
   }
+  // The controller's dose counter of `lamp`, in ms, through GET_DOSE.
+  uint32_t DoseMs(uint8_t lamp) {
+    impasto_msg_get_dose q{lamp, 0};
+    uint8_t p[8];
+    auto reply = Command(IMPASTO_MSG_GET_DOSE, p, impasto_encode_get_dose(&q, p, sizeof p));
+    impasto_msg_dose d{};
+    EXPECT_TRUE(impasto_decode_dose(reply.payload, reply.payload_len, &d));
+    return d.dose_ms;
+  }
   static uint8_t NakReason(const impasto_frame& f) {
     EXPECT_EQ(f.msg_id, IMPASTO_MSG_NAK);
     return f.payload[0];
@@ -156,14 +165,10 @@ TEST_F(CoreTest, MaxOnTimeTripsAndTheDoseIsCounted) {
   auto ev = ShutdownEvent(TakeFrames());
   EXPECT_EQ(ev.reason, IMPASTO_SHUTDOWN_MAX_ON_TIME);
   EXPECT_EQ(ev.detail, 3);
-  impasto_msg_get_dose q{3, 0};
-  uint8_t p[8];
-  auto reply = Command(IMPASTO_MSG_GET_DOSE, p, impasto_encode_get_dose(&q, p, sizeof p));
-  impasto_msg_dose d;
-  ASSERT_TRUE(impasto_decode_dose(reply.payload, reply.payload_len, &d));
   // On from t=0 to the first poll past 20 s (1 ms polls): 20000 or 20001 ms.
-  EXPECT_GE(d.dose_ms, 20000u);
-  EXPECT_LE(d.dose_ms, 20001u);
+  const uint32_t dose_ms = DoseMs(3);
+  EXPECT_GE(dose_ms, 20000u);
+  EXPECT_LE(dose_ms, 20001u);
 }
 
 // The dose is the on-time between the commands, whatever the poll rate: on at t, off at
@@ -177,14 +182,9 @@ TEST_F(CoreTest, DoseCountsTheOnTimeBetweenCommandsNotBetweenPolls) {
   Board().now_ticks += 42000;
   ASSERT_EQ(SetLamp(5, false).msg_id, IMPASTO_MSG_ACK);
   Advance(&core_, 300000, 300000);
-  impasto_msg_get_dose q{5, 0};
-  uint8_t p[8];
-  auto reply = Command(IMPASTO_MSG_GET_DOSE, p, impasto_encode_get_dose(&q, p, sizeof p));
-  impasto_msg_dose d;
-  ASSERT_TRUE(impasto_decode_dose(reply.payload, reply.payload_len, &d));
   // Exactly 60 + 42 = 102 ms (µs remainders carry; no rounding is involved here).  Charging
   // at polls instead gives 110 ms (the 50 ms before switch-on plus the 60 ms to the poll).
-  EXPECT_EQ(d.dose_ms, 102u);
+  EXPECT_EQ(DoseMs(5), 102u);
 }
 
 TEST_F(CoreTest, RetransmittedCommandIsAnsweredNotRerun) {

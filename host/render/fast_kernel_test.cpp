@@ -65,6 +65,21 @@ Scene RandomScene(int seed) {
   return s;
 }
 
+// What a reference frame covers: its brightest second channel, and how many pixels are
+// black in the first two channels (rays that missed the canvas or invalid texels).
+struct Coverage {
+  double peak = 0.0;
+  int zeros = 0;
+};
+Coverage CoverageOf(const imaging::ImageF& b) {
+  Coverage c;
+  for (size_t p = 0; p < b.pixel_count(); ++p) {
+    c.peak = std::max(c.peak, double(b.data()[3 * p + 1]));
+    c.zeros += b.data()[3 * p] == 0.0f && b.data()[3 * p + 1] == 0.0f;
+  }
+  return c;
+}
+
 // Largest |a − b| over a pixel's channels relative to that pixel's largest |b| channel, with
 // a floor of 1e-6 of the frame's peak (as paths_test.cpp).
 double MaxRelativeDifference(const imaging::ImageF& a, const imaging::ImageF& b) {
@@ -102,12 +117,7 @@ TEST(FastKernelTest, OrthoKernelMatchesThePerPixelPathInResponseAndSrgbSpace) {
       ASSERT_TRUE(RenderFrameInto(s.canvas, s.material, s.lighting, cam, xyz, {}, kernel, &a).ok());
       ASSERT_TRUE(
           RenderFrameInto(s.canvas, s.material, s.lighting, cam, xyz, {}, per_pixel, &b).ok());
-      double peak = 0.0;
-      int zeros = 0;
-      for (size_t p = 0; p < b.pixel_count(); ++p) {
-        peak = std::max(peak, double(b.data()[3 * p + 1]));
-        zeros += b.data()[3 * p] == 0.0f && b.data()[3 * p + 1] == 0.0f;
-      }
+      const auto [peak, zeros] = CoverageOf(b);
       EXPECT_GT(peak, 0.05) << "seed " << seed << ": a black frame would prove nothing";
       EXPECT_GT(zeros, 1100 * 380 / 3) << "seed " << seed << ": the misses must be tested too";
       // The two differ by the arccos (A&S 4.4.46 in both: φ² = (1−x)p² versus (√(1−x)p)²),
@@ -135,12 +145,7 @@ TEST(FastKernelTest, PinholeKernelMatchesThePerPixelPath) {
     imaging::ImageF a, b;
     ASSERT_TRUE(RenderFrameInto(s.canvas, s.material, s.lighting, cam, r, {}, kernel, &a).ok());
     ASSERT_TRUE(RenderFrameInto(s.canvas, s.material, s.lighting, cam, r, {}, per_pixel, &b).ok());
-    double peak = 0.0;
-    int zeros = 0;
-    for (size_t p = 0; p < b.pixel_count(); ++p) {
-      peak = std::max(peak, double(b.data()[3 * p + 1]));
-      zeros += b.data()[3 * p] == 0.0f && b.data()[3 * p + 1] == 0.0f;
-    }
+    const auto [peak, zeros] = CoverageOf(b);
     EXPECT_GT(peak, 0.05) << "seed " << seed << ": a black frame would prove nothing";
     EXPECT_GT(zeros, 700 * 300 / 20) << "seed " << seed << ": the misses must be tested too";
     // Per pixel the kernel computes v, q, θ_q and F(θ_q) as the general path does, with the
