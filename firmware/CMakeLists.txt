@@ -5,6 +5,7 @@
 #    ExternalProject, producing firmware/impasto-fw-stm32f405.elf and printing its size.
 set(IMPASTO_FW_CORE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/core/core.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/core/dose.c
   ${CMAKE_CURRENT_SOURCE_DIR}/core/link.c
   ${CMAKE_CURRENT_SOURCE_DIR}/core/sequencer.c
   CACHE INTERNAL "firmware core sources, also compiled by the fuzzer")
@@ -14,7 +15,8 @@ target_include_directories(impasto_fw_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(impasto_fw_core PUBLIC impasto_protocol)
 impasto_warnings(impasto_fw_core)
 
-add_executable(impasto-fw-sim board/posix/main_posix.c board/posix/board_posix.c)
+add_executable(impasto-fw-sim board/posix/main_posix.c board/posix/board_posix.c
+  board/posix/link_posix.c board/posix/sim_posix.c)
 target_link_libraries(impasto-fw-sim PRIVATE impasto_fw_core)
 impasto_warnings(impasto-fw-sim)
 
@@ -22,7 +24,7 @@ if(BUILD_TESTING)
   # The core's state machine against a mock board (core/mock_board.cpp).
   impasto_test(impasto_fw_core_test
     SOURCES core/mock_board.cpp core/sequencer_test.cpp core/core_test.cpp
-            core/vectors_test.cpp
+            core/vectors_test.cpp core/link_test.cpp core/safety_test.cpp
     DEPS impasto_fw_core impasto_common
     TIMEOUT 30)
 endif()

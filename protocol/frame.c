@@ -4,16 +4,17 @@
 
 #include "protocol/crc16.h"
 
-size_t impasto_frame_encode(uint8_t seq, uint8_t msg_id, const uint8_t* payload,
+size_t impasto_frame_encode(uint16_t seq, uint8_t msg_id, const uint8_t* payload,
                             size_t payload_len, uint8_t* out, size_t cap) {
   if (payload_len > IMPASTO_MAX_PAYLOAD) return 0;
   uint8_t raw[IMPASTO_MAX_RAW];
-  raw[0] = seq;
-  raw[1] = msg_id;
-  if (payload_len > 0) memcpy(raw + 2, payload, payload_len);
-  uint16_t crc = impasto_crc16(raw, payload_len + 2);
-  raw[payload_len + 2] = (uint8_t)(crc & 0xFFu);
-  raw[payload_len + 3] = (uint8_t)(crc >> 8);
+  raw[0] = (uint8_t)(seq & 0xFFu);
+  raw[1] = (uint8_t)(seq >> 8);
+  raw[2] = msg_id;
+  if (payload_len > 0) memcpy(raw + 3, payload, payload_len);
+  uint16_t crc = impasto_crc16(raw, payload_len + 3);
+  raw[payload_len + 3] = (uint8_t)(crc & 0xFFu);
+  raw[payload_len + 4] = (uint8_t)(crc >> 8);
   if (cap < 1) return 0;
   size_t n = impasto_cobs_encode(raw, payload_len + IMPASTO_FRAME_OVERHEAD, out, cap - 1);
   if (n == 0) return 0;
@@ -32,10 +33,10 @@ static impasto_deframe_result Finish(impasto_deframer* d, impasto_frame* out) {
   size_t body = (size_t)n - 2;
   uint16_t want = (uint16_t)(raw[body] | (uint16_t)(raw[body + 1] << 8));
   if (impasto_crc16(raw, body) != want) return IMPASTO_DEFRAME_BAD_CRC;
-  out->seq = raw[0];
-  out->msg_id = raw[1];
-  out->payload_len = (uint8_t)(body - 2);
-  if (out->payload_len > 0) memcpy(out->payload, raw + 2, out->payload_len);
+  out->seq = (uint16_t)(raw[0] | (uint16_t)(raw[1] << 8));
+  out->msg_id = raw[2];
+  out->payload_len = (uint8_t)(body - 3);
+  if (out->payload_len > 0) memcpy(out->payload, raw + 3, out->payload_len);
   return IMPASTO_DEFRAME_OK;
 }
 

@@ -1,4 +1,4 @@
-/* Framing: [seq u8][msg_id u8][payload 0..64][crc16 u16 LE], COBS-encoded, then 0x00.
+/* Framing: [seq u16 LE][msg_id u8][payload 0..64][crc16 u16 LE], COBS-encoded, then 0x00.
  *
  * Why COBS and a delimiter rather than Klipper's length+sync byte: after any corruption the
  * receiver resynchronises at the very next 0x00, and a zero can never appear inside a frame,
@@ -18,13 +18,13 @@ extern "C" {
 #endif
 
 #define IMPASTO_MAX_PAYLOAD 64u
-#define IMPASTO_FRAME_OVERHEAD 4u /* seq, id, crc16 */
+#define IMPASTO_FRAME_OVERHEAD 5u /* seq u16, id, crc16 */
 #define IMPASTO_MAX_RAW (IMPASTO_MAX_PAYLOAD + IMPASTO_FRAME_OVERHEAD)
 /* COBS-encoded raw frame plus the 0x00 delimiter. */
 #define IMPASTO_MAX_ENCODED (IMPASTO_COBS_MAX_ENCODED(IMPASTO_MAX_RAW) + 1u)
 
 typedef struct {
-  uint8_t seq;
+  uint16_t seq; /* 0 for events; commands and their replies 1..65535 */
   uint8_t msg_id;
   uint8_t payload_len;
   uint8_t payload[IMPASTO_MAX_PAYLOAD];
@@ -32,7 +32,7 @@ typedef struct {
 
 /* Encodes a frame including the trailing 0x00.  Returns its length, 0 if `payload_len` is
  * over IMPASTO_MAX_PAYLOAD or `cap` is too small. */
-size_t impasto_frame_encode(uint8_t seq, uint8_t msg_id, const uint8_t* payload,
+size_t impasto_frame_encode(uint16_t seq, uint8_t msg_id, const uint8_t* payload,
                             size_t payload_len, uint8_t* out, size_t cap);
 
 typedef enum {
@@ -59,9 +59,18 @@ impasto_deframe_result impasto_deframer_push(impasto_deframer* d, uint8_t byte,
                                              impasto_frame* out);
 const char* impasto_deframe_result_name(impasto_deframe_result r);
 
-/* Sequence numbers for commands run 1..255 and skip 0 (0 marks events). */
-static inline uint8_t impasto_next_seq(uint8_t seq) {
-  return seq == 255u ? 1u : (uint8_t)(seq + 1u);
+/* Sequence numbers for commands run 1..65535 and skip 0 (0 marks events). */
+static inline uint16_t impasto_next_seq(uint16_t seq) {
+  return seq == 65535u ? 1u : (uint16_t)(seq + 1u);
+}
+
+/* How far `a` is ahead of `b` (negative: behind) in the 65535-long cycle of command
+ * sequence numbers, in -32767..32767.  Both must be nonzero. */
+static inline int32_t impasto_seq_diff(uint16_t a, uint16_t b) {
+  int32_t d = ((int32_t)a - (int32_t)b) % 65535;
+  if (d > 32767) d -= 65535;
+  if (d < -32767) d += 65535;
+  return d;
 }
 
 #ifdef __cplusplus

@@ -12,7 +12,9 @@
 extern "C" {
 #endif
 
-#define IMPASTO_PROTOCOL_VERSION 1u
+/* 2: 16-bit sequence numbers executed strictly in order, session nonce in IDENTIFY, dose
+ * budget and X-sync edge fields (protocol/README.md). */
+#define IMPASTO_PROTOCOL_VERSION 2u
 #define IMPASTO_LAMP_COUNT 9u
 #define IMPASTO_MAX_STEPS 32u
 #define IMPASTO_TICK_HZ 1000000u      /* MCU ticks are microseconds on every board */
@@ -23,16 +25,31 @@ extern "C" {
 #define IMPASTO_MAX_EXPOSURE_TIMEOUT_MS 30000u
 /* Longest any lamp may stay on without a break; DOSE reports each lamp's actual limit. */
 #define IMPASTO_MAX_ON_MS 20000u
+/* SET_DOSE_LIMIT.lamp_index for "every lamp". */
+#define IMPASTO_ALL_LAMPS 0xFFu
 #define IMPASTO_CLEAR_MAGIC 0xC1EA5AFEu /* CLEAR_SHUTDOWN must carry this: no stray clear */
 
 /* STEP_DONE.flags */
-#define IMPASTO_STEP_XSYNC_TIMEOUT 0x01u /* no X-sync before exposure_timeout_ms */
-#define IMPASTO_STEP_CURRENT_LOW 0x02u   /* a lamp was on but drew (almost) no current */
+#define IMPASTO_STEP_XSYNC_TIMEOUT 0x01u   /* X-sync never closed before exposure_timeout_ms */
+#define IMPASTO_STEP_CURRENT_LOW 0x02u     /* a lamp was on but drew (almost) no current */
+#define IMPASTO_STEP_XSYNC_STUCK 0x04u     /* X-sync already closed when the trigger rose */
+#define IMPASTO_STEP_XSYNC_NO_RELEASE 0x08u /* closed but never released before the timeout */
+#define IMPASTO_STEP_LAMP_DELAYED 0x10u    /* lamp-on waited for a lamp's minimum off-time */
+/* Every flag that means "this frame's exposure is not known to be good". */
+#define IMPASTO_STEP_XSYNC_FAULTS \
+  (IMPASTO_STEP_XSYNC_TIMEOUT | IMPASTO_STEP_XSYNC_STUCK | IMPASTO_STEP_XSYNC_NO_RELEASE)
+
+/* DOSE.flags */
+#define IMPASTO_DOSE_RESTORED 0x01u /* counters came back from backup RAM after a reset */
 
 /* STATUS.inputs */
 #define IMPASTO_INPUT_DOOR_OPEN 0x01u
 #define IMPASTO_INPUT_XSYNC 0x02u
-#define IMPASTO_INPUT_TRIGGER 0x04u
+#define IMPASTO_INPUT_TRIGGER 0x04u /* historical: the trigger output, also in outputs */
+
+/* STATUS.outputs: what the controller drives, beside lamp_mask. */
+#define IMPASTO_OUTPUT_TRIGGER 0x01u
+#define IMPASTO_OUTPUT_LAMP_POWER 0x02u /* the master lamp-power pulse train is running */
 
 typedef enum {
   IMPASTO_STATE_IDLE = 0,
@@ -50,6 +67,11 @@ typedef enum {
   IMPASTO_SHUTDOWN_MAX_ON_TIME = 3, /* detail: the lamp index */
   IMPASTO_SHUTDOWN_WATCHDOG_RESET = 4,
   IMPASTO_SHUTDOWN_INTERNAL = 5,
+  IMPASTO_SHUTDOWN_LAMP_STUCK_ON = 6,  /* current while every lamp is commanded off; detail: 100 mA */
+  IMPASTO_SHUTDOWN_OVERCURRENT = 7,    /* more current than the lit lamps can draw; detail: 100 mA */
+  IMPASTO_SHUTDOWN_DOSE_BUDGET = 8,    /* a lamp's rolling on-time budget spent; detail: lamp */
+  IMPASTO_SHUTDOWN_BROWNOUT_RESET = 9, /* supply dropped below the BOR level */
+  IMPASTO_SHUTDOWN_UNKNOWN_RESET = 10, /* no reset flag readable: cause unknown */
 } impasto_shutdown_reason;
 
 typedef enum {
@@ -63,9 +85,13 @@ typedef enum {
   IMPASTO_NAK_SHUT_DOWN = 8,     /* latched: only CLEAR_SHUTDOWN is accepted */
   IMPASTO_NAK_NOT_ARMED = 9,     /* no heartbeat yet: lamps may not switch on */
   IMPASTO_NAK_BAD_MAGIC = 10,
-  IMPASTO_NAK_SCHEMA_MISMATCH = 11,
+  IMPASTO_NAK_SCHEMA_MISMATCH = 11, /* no matching IDENTIFY in this session yet */
   IMPASTO_NAK_DOOR_OPEN = 12,
   IMPASTO_NAK_NOT_SHUT_DOWN = 13,
+  IMPASTO_NAK_STALE = 14,         /* seq behind the session and not executed: superseded */
+  IMPASTO_NAK_ABOVE_CEILING = 15, /* a limit above the compiled ceiling; detail: field */
+  IMPASTO_NAK_LAMP_RESTING = 16,  /* its minimum off-time has not passed; detail: lamp */
+  IMPASTO_NAK_DOSE_BUDGET = 17,   /* would exceed a lamp's rolling budget; detail: lamp */
 } impasto_nak_reason;
 
 typedef enum {

@@ -22,6 +22,11 @@ const char* impasto_shutdown_reason_name(uint8_t reason) {
     case IMPASTO_SHUTDOWN_MAX_ON_TIME: return "lamp on-time limit";
     case IMPASTO_SHUTDOWN_WATCHDOG_RESET: return "watchdog reset";
     case IMPASTO_SHUTDOWN_INTERNAL: return "internal error";
+    case IMPASTO_SHUTDOWN_LAMP_STUCK_ON: return "lamp current while all lamps off (stuck lamp)";
+    case IMPASTO_SHUTDOWN_OVERCURRENT: return "lamp current above the lit lamps' band";
+    case IMPASTO_SHUTDOWN_DOSE_BUDGET: return "lamp rolling dose budget spent";
+    case IMPASTO_SHUTDOWN_BROWNOUT_RESET: return "brown-out reset";
+    case IMPASTO_SHUTDOWN_UNKNOWN_RESET: return "reset of unknown cause";
     default: return "unknown reason";
   }
 }
@@ -41,6 +46,10 @@ const char* impasto_nak_reason_name(uint8_t reason) {
     case IMPASTO_NAK_SCHEMA_MISMATCH: return "no matching IDENTIFY yet";
     case IMPASTO_NAK_DOOR_OPEN: return "door is open";
     case IMPASTO_NAK_NOT_SHUT_DOWN: return "not shut down";
+    case IMPASTO_NAK_STALE: return "stale command, not executed (superseded by ABORT or a new session)";
+    case IMPASTO_NAK_ABOVE_CEILING: return "limit above the firmware's compiled ceiling";
+    case IMPASTO_NAK_LAMP_RESTING: return "lamp within its minimum off-time";
+    case IMPASTO_NAK_DOSE_BUDGET: return "would exceed the lamp's rolling dose budget";
     default: return "unknown NAK reason";
   }
 }

@@ -4,72 +4,10 @@
 
 #include <gtest/gtest.h>
 
-#include "firmware/core/mock_board.h"
+#include "firmware/core/core_fixture.h"
 
 namespace impasto::fw_test {
 namespace {
-
-class CoreTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    Reset();
-    fw_core_init(&core_, IMPASTO_BOARD_POSIX, IMPASTO_RESET_POWER_ON, Board().now_ticks);
-  }
-  // Sends a command and returns the one reply the core must give it.
-  impasto_frame Command(uint8_t msg_id, const uint8_t* p, size_t n) {
-    uint8_t s = seq_;
-    seq_ = impasto_next_seq(seq_);
-    Send(&core_, s, msg_id, p, n);
-    auto frames = TakeFrames();
-    for (const auto& f : frames) {
-      if (f.seq == s) return f;
-    }
-    ADD_FAILURE() << "no reply to command seq " << int(s);
-    return impasto_frame{};
-  }
-  impasto_frame SetLamp(uint8_t lamp, bool on) {
-    impasto_msg_set_lamp m{lamp, static_cast<uint8_t>(on), 0};
-    uint8_t p[8];
-    return Command(IMPASTO_MSG_SET_LAMP, p, impasto_encode_set_lamp(&m, p, sizeof p));
-  }
-  impasto_frame Heartbeat() {
-    impasto_msg_heartbeat m{7, 0};
-    uint8_t p[8];
-    return Command(IMPASTO_MSG_HEARTBEAT, p, impasto_encode_heartbeat(&m, p, sizeof p));
-  }
-  impasto_frame Clear(uint32_t magic = IMPASTO_CLEAR_MAGIC) {
-    impasto_msg_clear_shutdown m{magic, 0};
-    uint8_t p[8];
-    return Command(IMPASTO_MSG_CLEAR_SHUTDOWN, p, impasto_encode_clear_shutdown(&m, p, sizeof p));
-  }
-  // The controller's dose counter of `lamp`, in ms, through GET_DOSE.
-  uint32_t DoseMs(uint8_t lamp) {
-    impasto_msg_get_dose q{lamp, 0};
-    uint8_t p[8];
-    auto reply = Command(IMPASTO_MSG_GET_DOSE, p, impasto_encode_get_dose(&q, p, sizeof p));
-    impasto_msg_dose d{};
-    EXPECT_TRUE(impasto_decode_dose(reply.payload, reply.payload_len, &d));
-    return d.dose_ms;
-  }
-  static uint8_t NakReason(const impasto_frame& f) {
-    EXPECT_EQ(f.msg_id, IMPASTO_MSG_NAK);
-    return f.payload[0];
-  }
-  // The SHUTDOWN event among `frames`, decoded; fails the test when there is none.
-  static impasto_msg_shutdown ShutdownEvent(const std::vector<impasto_frame>& frames) {
-    impasto_msg_shutdown m{};
-    for (const auto& f : frames) {
-      if (f.msg_id == IMPASTO_MSG_SHUTDOWN) {
-        EXPECT_TRUE(impasto_decode_shutdown(f.payload, f.payload_len, &m));
-        return m;
-      }
-    }
-    ADD_FAILURE() << "no SHUTDOWN event";
-    return m;
-  }
-  fw_core core_;
-  uint8_t seq_ = 1;
-};
 
 TEST_F(CoreTest, BootSendsStartingWithTheResetCause) {
   auto frames = TakeFrames();
@@ -103,8 +41,8 @@ TEST_F(CoreTest, WatchdogResetLatchesUntilAnExplicitClear) {
 TEST_F(CoreTest, CommandsBeforeAMatchingIdentifyAreRefused) {
   TakeFrames();
   EXPECT_EQ(NakReason(SetLamp(0, true)), IMPASTO_NAK_SCHEMA_MISMATCH);
-  impasto_msg_identify wrong{IMPASTO_PROTOCOL_VERSION, impasto_schema_hash() ^ 1u, 0};
-  uint8_t p[8];
+  impasto_msg_identify wrong{IMPASTO_PROTOCOL_VERSION, impasto_schema_hash() ^ 1u, 9, 0};
+  uint8_t p[IMPASTO_MAX_PAYLOAD];
   auto reply = Command(IMPASTO_MSG_IDENTIFY, p, impasto_encode_identify(&wrong, p, sizeof p));
   impasto_msg_identify_reply r;
   ASSERT_TRUE(impasto_decode_identify_reply(reply.payload, reply.payload_len, &r));
@@ -193,11 +131,11 @@ TEST_F(CoreTest, RetransmittedCommandIsAnsweredNotRerun) {
   impasto_msg_set_lamp m{2, 1, 0};
   uint8_t p[8];
   size_t n = impasto_encode_set_lamp(&m, p, sizeof p);
-  Send(&core_, 50, IMPASTO_MSG_SET_LAMP, p, n);
+  Send(&core_, seq_, IMPASTO_MSG_SET_LAMP, p, n);
   auto first = Board().tx;
   size_t writes = Board().lamp_writes.size();
   Board().tx.clear();
-  Send(&core_, 50, IMPASTO_MSG_SET_LAMP, p, n);
+  Send(&core_, seq_, IMPASTO_MSG_SET_LAMP, p, n);
   EXPECT_EQ(Board().tx, first);  // byte-identical reply
   EXPECT_EQ(Board().lamp_writes.size(), writes);
 }
@@ -232,7 +170,7 @@ TEST_F(CoreTest, NineStepSequenceEmitsNumberedEventsThenDone) {
   TakeFrames();
   ASSERT_EQ(Command(IMPASTO_MSG_RUN_SEQUENCE, p, impasto_encode_run_sequence(&run, p, sizeof p))
                 .msg_id, IMPASTO_MSG_ACK);
-  Board().current_ma = 6000;
+  Board().ma_per_lamp = 6000;  // each lit lamp draws 6 A, a dark one nothing
   Advance(&core_, 300000, 100);  // 9 x (5 ms + 20 ms) = 225 ms < 300 ms
   auto frames = TakeFrames();
   int steps = 0;

@@ -1,15 +1,22 @@
 #include "firmware/core/mock_board.h"
 
+#include <cstring>
+
 #include "firmware/core/board.h"
 #include "protocol/messages.h"
 
 namespace impasto::fw_test {
 namespace {
 MockBoard g_board;
-}
+alignas(8) uint8_t g_persist[4096];
+}  // namespace
 
 MockBoard& Board() { return g_board; }
-void Reset() { g_board = MockBoard{}; }
+void Reset(bool wipe_persist) {
+  g_board = MockBoard{};
+  if (wipe_persist) std::memset(g_persist, 0, sizeof g_persist);
+}
+uint8_t* PersistBytes() { return g_persist; }
 
 std::vector<impasto_frame> TakeFrames() {
   impasto_deframer d;
@@ -23,15 +30,15 @@ std::vector<impasto_frame> TakeFrames() {
   return frames;
 }
 
-void Send(fw_core* core, uint8_t seq, uint8_t msg_id, const uint8_t* payload, size_t len) {
+void Send(fw_core* core, uint16_t seq, uint8_t msg_id, const uint8_t* payload, size_t len) {
   uint8_t buf[IMPASTO_MAX_ENCODED];
   size_t n = impasto_frame_encode(seq, msg_id, payload, len, buf, sizeof buf);
   fw_core_rx(core, buf, static_cast<uint32_t>(n), g_board.now_ticks);
 }
 
-void StartSession(fw_core* core, uint8_t* seq) {
+void StartSession(fw_core* core, uint16_t* seq) {
   uint8_t p[IMPASTO_MAX_PAYLOAD];
-  impasto_msg_identify id{IMPASTO_PROTOCOL_VERSION, impasto_schema_hash(), 0};
+  impasto_msg_identify id{IMPASTO_PROTOCOL_VERSION, impasto_schema_hash(), 0x5E55u, 0};
   Send(core, *seq, IMPASTO_MSG_IDENTIFY, p, impasto_encode_identify(&id, p, sizeof p));
   *seq = impasto_next_seq(*seq);
   impasto_msg_heartbeat hb{1, 0};
@@ -61,8 +68,31 @@ void board_set_trigger(bool active) {
   Board().trigger = active;
 }
 bool board_xsync_active(void) { return Board().xsync; }
+bool board_xsync_pop_edge(board_edge* out) {
+  impasto::fw_test::MockBoard& b = Board();
+  if (b.xsync != b.xsync_reported) {
+    b.xsync_reported = b.xsync;
+    b.edges.push_back({b.now_ticks, b.xsync});
+  }
+  if (b.edges.empty()) return false;
+  *out = b.edges.front();
+  b.edges.erase(b.edges.begin());
+  return true;
+}
+void board_lamp_power(bool enable) {
+  Board().lamp_power = enable;
+  if (enable) Board().lamp_power_pulses++;
+}
+void* board_persist_region(size_t bytes) {
+  return bytes <= sizeof impasto::fw_test::g_persist ? impasto::fw_test::g_persist : nullptr;
+}
 bool board_door_open(void) { return Board().door_open; }
-uint16_t board_lamp_current_ma(void) { return Board().current_ma; }
+uint16_t board_lamp_current_ma(void) {
+  uint32_t lit = 0;
+  for (uint16_t m = Board().lamps; m != 0; m &= static_cast<uint16_t>(m - 1u)) ++lit;
+  uint32_t ma = Board().current_ma + lit * Board().ma_per_lamp;
+  return static_cast<uint16_t>(ma > 0xFFFFu ? 0xFFFFu : ma);
+}
 bool board_link_write(const uint8_t* data, size_t len) {
   if (Board().link_full) return false;
   Board().tx.insert(Board().tx.end(), data, data + len);

@@ -1,8 +1,13 @@
 /* The capture sequencer as an explicit state machine: a pure step function of
  * (state, inputs, now) with no I/O, so every transition is tested on the host.
  *
- * Per step: lamps on -> settle_ms -> trigger high for trigger_pulse_us -> wait for X-sync or
- * exposure_timeout_ms (measured from the trigger edge) -> lamps off -> a STEP_DONE event. */
+ * Per step: (wait until each of the step's lamps has rested its minimum off-time) -> lamps on
+ * -> settle_ms -> trigger high for trigger_pulse_us -> X-sync closes (the shutter is open)
+ * -> X-sync releases (the shutter has closed) -> FW_XSYNC_RELEASE_MARGIN_US -> lamps off ->
+ * a STEP_DONE event.  exposure_timeout_ms, counted from the trigger edge, bounds the wait:
+ * a contact that never closes, was already closed at the trigger (stuck) or never releases
+ * ends the step at the timeout with a flag.  X-sync comes as board-timestamped edges, so
+ * the times are exact whatever the poll rate, and a level held closed confirms nothing. */
 #ifndef IMPASTO_FIRMWARE_SEQUENCER_H_
 #define IMPASTO_FIRMWARE_SEQUENCER_H_
 
@@ -22,6 +27,11 @@ typedef struct {
   uint16_t exposure_timeout_ms;
 } fw_step;
 
+/* Lamp stays on this long after the X-sync contact releases: the second shutter curtain's
+ * travel (a few ms on a focal-plane shutter) and the release contact's bounce. */
+#define FW_XSYNC_RELEASE_MARGIN_US 5000u
+#define FW_SEQ_MAX_EDGES 8u
+
 typedef struct {
   impasto_state state; /* IDLE, SETTLING, TRIGGERING or EXPOSING */
   fw_step steps[IMPASTO_MAX_STEPS];
@@ -31,14 +41,26 @@ typedef struct {
   uint32_t lamp_on_ticks;
   uint32_t trigger_ticks;
   uint32_t xsync_ticks;
+  uint32_t release_ticks;
   bool xsync_seen;
-  bool begin_pending; /* the next step's lamps go on at the next call */
+  bool released;
+  bool stuck;         /* the contact was closed when the trigger rose */
+  bool begin_pending; /* the step's lamps go on once they may (lamps_ready) */
+  bool delayed;       /* the step waited for a lamp's minimum off-time */
   uint16_t current_ma;
 } fw_sequencer;
 
 typedef struct {
-  bool xsync;
+  bool xsync; /* the contact's level now */
+  uint8_t edge_count;
+  struct {
+    uint32_t ticks;
+    bool closed;
+  } edges[FW_SEQ_MAX_EDGES]; /* X-sync edges since the last call, oldest first */
   uint16_t lamp_current_ma;
+  /* The pending step's lamps may light now (minimum off-time rested, budget left); the core
+   * computes it for fw_seq_pending_mask(). */
+  bool lamps_ready;
 } fw_seq_inputs;
 
 typedef struct {
@@ -60,6 +82,8 @@ void fw_seq_step(fw_sequencer* s, const fw_seq_inputs* in, uint32_t now, fw_seq_
 /* Ends any running sequence; outputs go off on the next fw_seq_step. */
 void fw_seq_abort(fw_sequencer* s);
 bool fw_seq_running(const fw_sequencer* s);
+/* The lamps of the step waiting to light, 0 when none is waiting. */
+uint16_t fw_seq_pending_mask(const fw_sequencer* s);
 
 /* Longest a lamp may stay on without a break (its dose limit per switch-on), per lamp. */
 uint32_t fw_max_on_ms(uint8_t lamp);

@@ -18,6 +18,7 @@ int64_t HostNowUs() {
 
 RigClient::Impl::Impl(RigOptions options) : options_(std::move(options)) {
   heartbeat_ = options_.heartbeat;
+  last_owner_us_ = HostNowUs();
   stats_.rto_ms = static_cast<double>(options_.initial_rto.count());
 }
 
@@ -84,7 +85,8 @@ Result<impasto_frame> RigClient::Impl::Command(uint8_t msg_id, const uint8_t* pa
                                                bool* first_try) {
   const char* name = impasto_msg_name(msg_id);
   std::string what = name ? name : "message";
-  if (msg_id != IMPASTO_MSG_IDENTIFY && msg_id != IMPASTO_MSG_GET_STATUS) {
+  if (msg_id != IMPASTO_MSG_IDENTIFY && msg_id != IMPASTO_MSG_GET_STATUS &&
+      msg_id != IMPASTO_MSG_ABORT) {
     // After an MCU reset or a reconnect the controller refuses everything until a new
     // IDENTIFY: do it now, on the caller's thread, rather than fail this command.
     bool need;
@@ -94,42 +96,68 @@ Result<impasto_frame> RigClient::Impl::Command(uint8_t msg_id, const uint8_t* pa
     }
     if (need) IMPASTO_RETURN_IF_ERROR(Identify());
   }
-  uint8_t seq;
   {
     std::unique_lock<std::mutex> lock(mu_);
-    window_cv_.wait(lock, [&] { return pending_.size() < options_.window || stop_; });
+    window_cv_.wait(lock, [&] { return pending_.size() + reserved_ < options_.window || stop_; });
     if (stop_) return MakeError(ErrorCode::kIo, "client is closing", options_.port);
-    seq = next_seq_;
-    do {  // skip sequence numbers still in flight (only possible with a huge window)
-      next_seq_ = impasto_next_seq(next_seq_);
-    } while (pending_.count(next_seq_) != 0);
-    pending_[seq] = Pending{};
+    ++reserved_;
   }
-  uint8_t buf[IMPASTO_MAX_ENCODED];
-  size_t n = impasto_frame_encode(seq, msg_id, payload, len, buf, sizeof buf);
+  uint16_t seq = 0;
+  int64_t t_send = 0;
+  {
+    // Seq allocation and the first write under one lock: the wire carries commands in seq
+    // order, which is the only order the controller executes them in.
+    std::lock_guard<std::mutex> tlock(transport_mu_);
+    uint8_t buf[IMPASTO_MAX_ENCODED];
+    size_t n;
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      --reserved_;
+      seq = next_seq_;
+      do {  // skip sequence numbers still in flight (only possible with a huge window)
+        next_seq_ = impasto_next_seq(next_seq_);
+      } while (pending_.count(next_seq_) != 0);
+      n = impasto_frame_encode(seq, msg_id, payload, len, buf, sizeof buf);
+      if (n == 0) {
+        window_cv_.notify_one();
+        return MakeError(ErrorCode::kInternal, "payload too large", what);
+      }
+      Pending p;
+      p.bytes.assign(buf, buf + n);
+      pending_[seq] = std::move(p);
+      order_.push_back(seq);
+    }
+    t_send = HostNowUs();
+    if (transport_ && connected_ && transport_->Write(buf, n).ok()) {
+      std::lock_guard<std::mutex> lock(mu_);
+      stats_.frames_sent++;
+    }
+  }
   auto finish = [&](Result<impasto_frame> r) {
     std::lock_guard<std::mutex> lock(mu_);
     pending_.erase(seq);
-    window_cv_.notify_one();
+    order_.erase(std::remove(order_.begin(), order_.end(), seq), order_.end());
+    window_cv_.notify_all();
     return r;
   };
-  if (n == 0) return finish(MakeError(ErrorCode::kInternal, "payload too large", what));
   for (int attempt = 1; attempt <= options_.max_attempts && !stop_; ++attempt) {
-    int64_t t_send = HostNowUs();
-    Status written = MakeError(ErrorCode::kIo, "controller not connected", options_.port);
-    {
-      std::lock_guard<std::mutex> lock(transport_mu_);
-      if (transport_ && connected_) written = transport_->Write(buf, n);
-    }
+    if (attempt > 1) Retransmit(0);
     std::unique_lock<std::mutex> lock(mu_);
-    if (written.ok()) stats_.frames_sent++;
-    if (attempt > 1) stats_.retransmits++;
     auto rto = std::chrono::microseconds(static_cast<int64_t>(stats_.rto_ms * 1000 *
                                                               std::pow(2.0, attempt - 1)));
     rto = std::min<std::chrono::microseconds>(rto, options_.max_rto);
-    bool got = reply_cv_.wait_for(lock, rto, [&] { return pending_[seq].answered || stop_; });
+    bool got = reply_cv_.wait_for(lock, rto, [&] {
+      const Pending& p = pending_[seq];
+      return p.answered || p.reset || stop_;
+    });
     if (!got || stop_) continue;
     Pending p = pending_[seq];
+    if (p.reset) {
+      lock.unlock();
+      return finish(MakeError(ErrorCode::kDevice,
+                              "the controller restarted before answering; not executed",
+                              what + " on " + options_.port));
+    }
     double rtt_ms = static_cast<double>(p.recv_us - t_send) / 1000.0;
     if (attempt == 1) UpdateRto(rtt_ms);  // Karn's rule: no samples from retransmits
     lock.unlock();
@@ -142,6 +170,7 @@ Result<impasto_frame> RigClient::Impl::Command(uint8_t msg_id, const uint8_t* pa
       {
         std::lock_guard<std::mutex> l(mu_);
         stats_.naks++;
+        if (nak.reason == IMPASTO_NAK_STALE) stats_.stale++;
       }
       return finish(MakeError(ErrorCode::kDevice,
                               std::string("controller refused: ") +
@@ -158,6 +187,31 @@ Result<impasto_frame> RigClient::Impl::Command(uint8_t msg_id, const uint8_t* pa
   return finish(MakeError(ErrorCode::kTimeout,
                           "no reply after " + std::to_string(options_.max_attempts) +
                               " attempts", what + " on " + options_.port));
+}
+
+void RigClient::Impl::Retransmit(uint16_t before) {
+  std::lock_guard<std::mutex> tlock(transport_mu_);
+  std::vector<std::vector<uint8_t>> frames;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    const int64_t now = HostNowUs();
+    if (before == 0) {
+      // Several callers time out together when one frame was lost: one go-back-N pass per
+      // half RTO is enough (the rest would be duplicates the controller re-answers).
+      if (now - last_go_back_us_ < static_cast<int64_t>(stats_.rto_ms * 500)) return;
+      last_go_back_us_ = now;
+    }
+    for (uint16_t s : order_) {
+      if (before != 0 && s == before) break;
+      const Pending& p = pending_[s];
+      if (!p.answered && !p.reset) frames.push_back(p.bytes);
+    }
+    stats_.retransmits += frames.size();
+  }
+  if (!transport_ || !connected_) return;
+  for (const auto& f : frames) {
+    if (!transport_->Write(f.data(), f.size()).ok()) return;
+  }
 }
 
 void RigClient::Impl::ReaderLoop() {
@@ -218,17 +272,28 @@ void RigClient::Impl::OnFrame(const impasto_frame& f) {
     OnEvent(f);
     return;
   }
-  std::lock_guard<std::mutex> lock(mu_);
-  stats_.frames_received++;
-  auto it = pending_.find(f.seq);
-  if (it == pending_.end() || it->second.answered) {
-    stats_.late_replies++;  // a retransmit's second answer, or one we gave up on
-    return;
+  bool earlier_unanswered = false;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stats_.frames_received++;
+    auto it = pending_.find(f.seq);
+    if (it == pending_.end() || it->second.answered) {
+      stats_.late_replies++;  // a retransmit's second answer, or one we gave up on
+      return;
+    }
+    it->second.answered = true;
+    it->second.reply = f;
+    it->second.recv_us = now;
+    reply_cv_.notify_all();
+    // Replies are cumulative: the controller runs commands in seq order, so an unanswered
+    // command sent before this one already ran and its reply was lost.
+    for (uint16_t s : order_) {
+      if (s == f.seq) break;
+      const Pending& p = pending_[s];
+      if (!p.answered && !p.reset) earlier_unanswered = true;
+    }
   }
-  it->second.answered = true;
-  it->second.reply = f;
-  it->second.recv_us = now;
-  reply_cv_.notify_all();
+  if (earlier_unanswered) Retransmit(f.seq);  // their cached replies, now, not after an RTO
 }
 
 void RigClient::Impl::PushEvent(RigEvent e) {
@@ -242,6 +307,7 @@ void RigClient::Impl::PushEvent(RigEvent e) {
 }
 
 std::optional<RigEvent> RigClient::Impl::PopEvent(std::chrono::milliseconds timeout) {
+  Alive();  // an owner reading events is making progress
   std::unique_lock<std::mutex> lock(mu_);
   if (timeout.count() > 0) {
     event_cv_.wait_for(lock, timeout, [&] { return !events_.empty() || stop_; });
@@ -269,9 +335,16 @@ void RigClient::Impl::SupervisorLoop() {
       [[maybe_unused]] auto r = Identify();
       continue;
     }
-    if (heartbeat_) {
-      [[maybe_unused]] auto r = Heartbeat();
+    if (!heartbeat_) continue;
+    if (options_.owner_timeout.count() > 0 &&
+        HostNowUs() - last_owner_us_.load() > options_.owner_timeout.count() * 1000) {
+      // The owner stopped making progress (a wedged daemon): no proof of life is sent on
+      // its behalf, so the controller disarms, and shuts down anything lit, in 1 s.
+      std::lock_guard<std::mutex> lock(mu_);
+      stats_.heartbeats_withheld++;
+      continue;
     }
+    [[maybe_unused]] auto r = Heartbeat();
   }
 }
 

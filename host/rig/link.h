@@ -8,6 +8,7 @@
 #include <map>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "protocol/frame.h"
 #include "rig/clock_sync.h"
@@ -28,6 +29,9 @@ class RigClient::Impl {
   Result<impasto_frame> Command(uint8_t msg_id, const uint8_t* payload, size_t len,
                                 int64_t* sent_us = nullptr, int64_t* recv_us = nullptr,
                                 bool* first_try = nullptr);
+  // The owner (the daemon's loop, the CLI) is making progress: the supervisor keeps the
+  // controller armed only while this was called within options_.owner_timeout.
+  void Alive() { last_owner_us_ = HostNowUs(); }
   Result<Identity> Identify();
   Result<ControllerStatus> Status_();
   Result<uint32_t> Heartbeat();
@@ -42,8 +46,10 @@ class RigClient::Impl {
  private:
   struct Pending {
     bool answered = false;
+    bool reset = false;  // the controller restarted (STARTING) before answering
     impasto_frame reply{};
     int64_t recv_us = 0;
+    std::vector<uint8_t> bytes;  // the encoded frame, for retransmission
   };
   void ReaderLoop();
   void SupervisorLoop();
@@ -52,14 +58,21 @@ class RigClient::Impl {
   void PushEvent(RigEvent e);
   void UpdateRto(double rtt_ms);
   Status Reopen();
+  // Re-sends every unanswered command in flight, oldest first (go-back-N: the controller
+  // executes only the next expected seq, so the frames after a lost one were dropped too).
+  // `before` limits it to commands sent before that seq (fast retransmit); 0: all.
+  void Retransmit(uint16_t before);
 
   RigOptions options_;
   mutable std::mutex mu_;  // everything below except the atomics and the transport
   std::condition_variable reply_cv_;
   std::condition_variable window_cv_;
   std::condition_variable event_cv_;
-  std::map<uint8_t, Pending> pending_;
-  uint8_t next_seq_ = 1;
+  std::map<uint16_t, Pending> pending_;
+  std::deque<uint16_t> order_;  // seqs of pending_ in the order they were first sent
+  size_t reserved_ = 0;         // window slots taken by callers about to send
+  uint16_t next_seq_ = 1;
+  int64_t last_go_back_us_ = 0;
   std::deque<RigEvent> events_;
   std::optional<uint16_t> expected_event_seq_;
   LinkStats stats_;
@@ -69,11 +82,15 @@ class RigClient::Impl {
   Identity identity_;
   bool need_identify_ = false;
 
-  std::mutex transport_mu_;  // guards transport_ replacement and writes
+  // Guards transport_ replacement and every write, and is held from a command's seq
+  // allocation to its first write, so frames leave in seq order.  Lock order: transport_mu_
+  // before mu_.
+  std::mutex transport_mu_;
   std::shared_ptr<Transport> transport_;
   std::atomic<bool> connected_{false};
   std::atomic<bool> stop_{false};
   std::atomic<bool> heartbeat_{true};
+  std::atomic<int64_t> last_owner_us_{0};
   std::mutex stop_mu_;
   std::condition_variable stop_cv_;
   std::thread reader_;

@@ -1,6 +1,7 @@
 #include "rig/rig_client.h"
 
 #include <cstdio>
+#include <random>
 
 #include "protocol/names.h"
 #include "rig/link.h"
@@ -31,7 +32,11 @@ Status ExpectAck(const Result<impasto_frame>& r, const char* what) {
 }  // namespace
 
 Result<Identity> RigClient::Impl::Identify() {
-  impasto_msg_identify m{IMPASTO_PROTOCOL_VERSION, impasto_schema_hash(), 0};
+  // A fresh nonce per session: a retransmit of this IDENTIFY (same bytes) is recognised by
+  // the controller as the same session, any later IDENTIFY starts a new one.
+  uint32_t nonce = 0;
+  while (nonce == 0) nonce = std::random_device{}();
+  impasto_msg_identify m{IMPASTO_PROTOCOL_VERSION, impasto_schema_hash(), nonce, 0};
   uint8_t p[IMPASTO_MAX_PAYLOAD];
   IMPASTO_ASSIGN_OR_RETURN(impasto_frame f, Command(IMPASTO_MSG_IDENTIFY, p,
                                                     impasto_encode_identify(&m, p, sizeof p)));
@@ -47,6 +52,10 @@ Result<Identity> RigClient::Impl::Identify() {
                   impasto_schema_hash());
     return MakeError(ErrorCode::kProtocol, msg, options_.port);
   }
+  if (r.session_nonce != nonce) {
+    return MakeError(ErrorCode::kProtocol, "IDENTIFY_REPLY for another session (nonce mismatch)",
+                     options_.port);
+  }
   if (r.tick_hz == 0 || r.lamp_count != IMPASTO_LAMP_COUNT) {
     return MakeError(ErrorCode::kProtocol,
                      "controller reports tick_hz " + std::to_string(r.tick_hz) + " and " +
@@ -54,7 +63,7 @@ Result<Identity> RigClient::Impl::Identify() {
                      std::to_string(IMPASTO_LAMP_COUNT), options_.port);
   }
   Identity id{r.protocol_version, r.schema_hash, r.tick_hz, r.firmware_version,
-              r.lamp_count, r.max_steps, r.board};
+              r.lamp_count, r.max_steps, r.board, r.epoch};
   {
     std::lock_guard<std::mutex> lock(mu_);
     identity_ = id;
@@ -73,9 +82,13 @@ Result<ControllerStatus> RigClient::Impl::Status_() {
   IMPASTO_ASSIGN_OR_RETURN(auto m, (DecodeReply<impasto_msg_status>(
                                        f, IMPASTO_MSG_STATUS, impasto_decode_status,
                                        "GET_STATUS")));
-  return ControllerStatus{m.state, m.shutdown_reason, m.shutdown_detail, m.lamp_mask,
-                          m.inputs, m.step_index, m.mcu_ticks, m.rx_frames,
-                          m.rx_bad_frames, m.next_event_seq, m.reset_cause, m.tx_dropped};
+  return ControllerStatus{m.state,           m.shutdown_reason, m.shutdown_detail,
+                          m.lamp_mask,       m.inputs,          m.step_index,
+                          m.mcu_ticks,       m.rx_frames,       m.rx_bad_frames,
+                          m.next_event_seq,  m.reset_cause,     m.tx_dropped,
+                          m.lamp_current_ma, m.outputs,         m.next_cmd_seq,
+                          m.epoch,           m.rx_stale,        m.rx_out_of_order,
+                          m.xsync_faults};
 }
 
 Result<uint32_t> RigClient::Impl::Heartbeat() {
@@ -144,8 +157,13 @@ void RigClient::Impl::OnEvent(const impasto_frame& f) {
   RigEvent e = std::move(*decoded);
   stats_.frames_received++;
   if (e.kind == RigEvent::Kind::kStarting) {
-    // The MCU rebooted: its numbering restarts and a new session must be identified.
+    // The MCU rebooted: its numbering restarts and a new session must be identified.  What
+    // was in flight died with the old session: fail it now rather than after the retries.
     need_identify_ = true;
+    for (auto& [seq, p] : pending_) {
+      if (!p.answered) p.reset = true;
+    }
+    reply_cv_.notify_all();
     expected_event_seq_ = static_cast<uint16_t>(e.event_seq + 1);
   } else {
     if (expected_event_seq_ && *expected_event_seq_ != e.event_seq) {
@@ -185,11 +203,22 @@ Result<std::unique_ptr<RigClient>> RigClient::Connect(const RigOptions& options)
   return std::unique_ptr<RigClient>(new RigClient(std::move(impl)));
 }
 
-Result<Identity> RigClient::Identify() { return impl_->Identify(); }
-Result<ControllerStatus> RigClient::GetStatus() { return impl_->Status_(); }
-Result<uint32_t> RigClient::Heartbeat() { return impl_->Heartbeat(); }
+Result<Identity> RigClient::Identify() {
+  impl_->Alive();
+  return impl_->Identify();
+}
+Result<ControllerStatus> RigClient::GetStatus() {
+  impl_->Alive();
+  return impl_->Status_();
+}
+Result<uint32_t> RigClient::Heartbeat() {
+  impl_->Alive();
+  return impl_->Heartbeat();
+}
+void RigClient::Alive() { impl_->Alive(); }
 
 Status RigClient::SetLamp(int lamp, bool on) {
+  impl_->Alive();
   if (lamp < 0 || lamp >= static_cast<int>(IMPASTO_LAMP_COUNT)) {
     return MakeError(ErrorCode::kOutOfRange, "lamp index must be 0-8, got " +
                      std::to_string(lamp), "lamp");
@@ -202,6 +231,7 @@ Status RigClient::SetLamp(int lamp, bool on) {
 }
 
 Status RigClient::LoadSequence(const std::vector<SequenceStep>& steps) {
+  impl_->Alive();
   if (steps.empty() || steps.size() > IMPASTO_MAX_STEPS) {
     return MakeError(ErrorCode::kOutOfRange, "a sequence has 1-32 steps", "sequence");
   }
@@ -223,6 +253,7 @@ Status RigClient::LoadSequence(const std::vector<SequenceStep>& steps) {
 }
 
 Status RigClient::RunSequence(int step_count) {
+  impl_->Alive();
   if (step_count < 1 || step_count > static_cast<int>(IMPASTO_MAX_STEPS)) {
     return MakeError(ErrorCode::kOutOfRange, "step count must be 1-32", "RUN_SEQUENCE");
   }
@@ -234,10 +265,12 @@ Status RigClient::RunSequence(int step_count) {
 }
 
 Status RigClient::Abort() {
+  impl_->Alive();
   return ExpectAck(impl_->Command(IMPASTO_MSG_ABORT, nullptr, 0), "ABORT");
 }
 
 Status RigClient::ClearShutdown() {
+  impl_->Alive();
   impasto_msg_clear_shutdown m{IMPASTO_CLEAR_MAGIC, 0};
   uint8_t p[IMPASTO_MAX_PAYLOAD];
   return ExpectAck(impl_->Command(IMPASTO_MSG_CLEAR_SHUTDOWN, p,
@@ -246,6 +279,7 @@ Status RigClient::ClearShutdown() {
 }
 
 Result<LampDose> RigClient::GetDose(int lamp) {
+  impl_->Alive();
   if (lamp < 0 || lamp >= static_cast<int>(IMPASTO_LAMP_COUNT)) {
     return MakeError(ErrorCode::kOutOfRange, "lamp index must be 0-8", "GET_DOSE");
   }
@@ -256,7 +290,32 @@ Result<LampDose> RigClient::GetDose(int lamp) {
       impl_->Command(IMPASTO_MSG_GET_DOSE, p, impasto_encode_get_dose(&m, p, sizeof p)));
   IMPASTO_ASSIGN_OR_RETURN(auto d, (DecodeReply<impasto_msg_dose>(
                                        f, IMPASTO_MSG_DOSE, impasto_decode_dose, "GET_DOSE")));
-  return LampDose{d.lamp_index, d.dose_ms, d.max_on_ms};
+  LampDose out;
+  out.lamp = d.lamp_index;
+  out.dose_ms = d.dose_ms;
+  out.max_on_ms = d.max_on_ms;
+  out.window_ms = d.window_ms;
+  out.window_limit_ms = d.window_limit_ms;
+  out.window_ceiling_ms = d.window_ceiling_ms;
+  out.window_s = d.window_s;
+  out.min_off_ms = d.min_off_ms;
+  out.restored = (d.flags & IMPASTO_DOSE_RESTORED) != 0;
+  return out;
+}
+
+Status RigClient::SetDoseLimit(const DoseLimit& limit) {
+  impl_->Alive();
+  if (limit.lamp < -1 || limit.lamp >= static_cast<int>(IMPASTO_LAMP_COUNT)) {
+    return MakeError(ErrorCode::kOutOfRange, "lamp index must be 0-8 or -1 (all)",
+                     "SET_DOSE_LIMIT");
+  }
+  impasto_msg_set_dose_limit m{
+      static_cast<uint8_t>(limit.lamp < 0 ? IMPASTO_ALL_LAMPS : limit.lamp),
+      limit.window_limit_ms, limit.max_on_ms, limit.min_off_ms, 0};
+  uint8_t p[IMPASTO_MAX_PAYLOAD];
+  return ExpectAck(impl_->Command(IMPASTO_MSG_SET_DOSE_LIMIT, p,
+                                  impasto_encode_set_dose_limit(&m, p, sizeof p)),
+                   "SET_DOSE_LIMIT");
 }
 
 std::optional<RigEvent> RigClient::PollEvent() {
@@ -274,16 +333,19 @@ bool RigClient::connected() const { return impl_->connected(); }
 void RigClient::SetHeartbeat(bool enabled) { impl_->SetHeartbeat(enabled); }
 
 std::string DescribeStatus(const ControllerStatus& s) {
-  char buf[256];
+  char buf[512];
   std::snprintf(buf, sizeof buf,
-                "state=%s lamps=0x%03x door=%s xsync=%d trigger=%d shutdown=%s(%u) "
-                "reset=%s ticks=%u rx_frames=%u rx_bad=%u tx_dropped=%u",
-                impasto_state_name(s.state), s.lamp_mask,
+                "state=%s lamps=0x%03x current=%u mA lamp_power=%d door=%s xsync=%d trigger=%d "
+                "shutdown=%s(%u) reset=%s ticks=%u rx_frames=%u rx_bad=%u tx_dropped=%u "
+                "next_seq=%u epoch=%u stale=%u out_of_order=%u xsync_faults=%u",
+                impasto_state_name(s.state), s.lamp_mask, s.lamp_current_ma,
+                (s.outputs & IMPASTO_OUTPUT_LAMP_POWER) != 0,
                 (s.inputs & IMPASTO_INPUT_DOOR_OPEN) ? "open" : "closed",
-                (s.inputs & IMPASTO_INPUT_XSYNC) != 0, (s.inputs & IMPASTO_INPUT_TRIGGER) != 0,
+                (s.inputs & IMPASTO_INPUT_XSYNC) != 0, (s.outputs & IMPASTO_OUTPUT_TRIGGER) != 0,
                 impasto_shutdown_reason_name(s.shutdown_reason), s.shutdown_detail,
                 impasto_reset_cause_name(s.reset_cause), s.mcu_ticks, s.rx_frames,
-                s.rx_bad_frames, s.tx_dropped);
+                s.rx_bad_frames, s.tx_dropped, s.next_cmd_seq, s.epoch, s.rx_stale,
+                s.rx_out_of_order, s.xsync_faults);
   return buf;
 }
 
@@ -296,10 +358,15 @@ std::string DescribeEvent(const RigEvent& e) {
       return buf;
     case RigEvent::Kind::kStepDone:
       std::snprintf(buf, sizeof buf,
-                    "#%u step %u lamps=0x%03x on=%u trigger=%u xsync=%u current=%u mA%s%s",
+                    "#%u step %u lamps=0x%03x on=%u trigger=%u xsync=%u release=%u off=%u "
+                    "current=%u mA%s%s%s%s%s",
                     e.event_seq, e.step.step_index, e.step.lamp_mask, e.step.lamp_on_ticks,
-                    e.step.trigger_ticks, e.step.xsync_ticks, e.step.lamp_current_ma,
+                    e.step.trigger_ticks, e.step.xsync_ticks, e.step.xsync_release_ticks,
+                    e.step.lamp_off_ticks, e.step.lamp_current_ma,
                     (e.step.flags & IMPASTO_STEP_XSYNC_TIMEOUT) ? " X-SYNC TIMEOUT" : "",
+                    (e.step.flags & IMPASTO_STEP_XSYNC_STUCK) ? " X-SYNC STUCK CLOSED" : "",
+                    (e.step.flags & IMPASTO_STEP_XSYNC_NO_RELEASE) ? " X-SYNC NEVER RELEASED" : "",
+                    (e.step.flags & IMPASTO_STEP_LAMP_DELAYED) ? " LAMP RESTED FIRST" : "",
                     (e.step.flags & IMPASTO_STEP_CURRENT_LOW) ? " CURRENT LOW" : "");
       return buf;
     case RigEvent::Kind::kSequenceDone:

@@ -34,6 +34,10 @@ struct RigOptions {
   bool heartbeat = true;  // off: the controller disarms and will not light lamps
   std::chrono::milliseconds heartbeat_period{250};  // the firmware allows 4 missed
   bool reconnect = true;
+  // Heartbeats are proof that the owner is alive, not just this library: they stop when no
+  // command, event read or Alive() came from the owner for this long, and the controller
+  // then disarms (and shuts down anything lit) within 1 s.  0 = heartbeat unconditionally.
+  std::chrono::milliseconds owner_timeout{2000};
 };
 
 struct Identity {
@@ -44,6 +48,7 @@ struct Identity {
   int lamp_count = 0;
   int max_steps = 0;
   int board = 0;  // impasto_board
+  uint16_t epoch = 0;  // the controller's session/ABORT epoch at this IDENTIFY
 };
 
 struct ControllerStatus {
@@ -59,12 +64,33 @@ struct ControllerStatus {
   uint16_t next_event_seq = 0;
   uint8_t reset_cause = 0;
   uint32_t tx_dropped = 0;  // frames the controller could not queue (its TX ring was full)
+  uint16_t lamp_current_ma = 0;  // measured summed lamp current
+  uint8_t outputs = 0;           // IMPASTO_OUTPUT_*
+  uint16_t next_cmd_seq = 0;
+  uint16_t epoch = 0;
+  uint16_t rx_stale = 0;
+  uint16_t rx_out_of_order = 0;
+  uint16_t xsync_faults = 0;
 };
 
 struct LampDose {
   int lamp = 0;
-  uint32_t dose_ms = 0;
+  uint32_t dose_ms = 0;            // total on-time since the counters were created
+  uint32_t max_on_ms = 0;          // per switch-on
+  uint32_t window_ms = 0;          // on-time in the rolling window
+  uint32_t window_limit_ms = 0;    // budget in the window (lowered by the host or compiled)
+  uint32_t window_ceiling_ms = 0;  // the compiled ceiling of that budget
+  uint32_t window_s = 0;           // the window's length
+  uint32_t min_off_ms = 0;         // minimum off-time between switch-ons
+  bool restored = false;           // counters survived a reset (backup RAM)
+};
+
+// SET_DOSE_LIMIT: each value within the firmware's compiled bounds (DOSE reports them).
+struct DoseLimit {
+  int lamp = -1;  // -1: every lamp
+  uint32_t window_limit_ms = 0;
   uint32_t max_on_ms = 0;
+  uint32_t min_off_ms = 0;
 };
 
 struct LinkStats {
@@ -77,6 +103,8 @@ struct LinkStats {
   uint64_t late_replies = 0; // replies to commands already answered or abandoned
   uint64_t event_gaps = 0;   // events lost, counted from event_seq jumps
   uint64_t reconnects = 0;
+  uint64_t stale = 0;                // NAK STALE: superseded by an ABORT or a new session
+  uint64_t heartbeats_withheld = 0;  // periods without owner progress
   double last_rtt_ms = 0;
   double min_rtt_ms = 0;
   double srtt_ms = 0;
@@ -121,6 +149,9 @@ class RigClient {
   Status Abort();
   Status ClearShutdown();
   Result<LampDose> GetDose(int lamp);
+  Status SetDoseLimit(const DoseLimit& limit);
+  // The owner is alive (see RigOptions::owner_timeout); every other call counts too.
+  void Alive();
   // One HEARTBEAT/CLOCK round trip (the supervisor sends these on its own too).
   Result<uint32_t> Heartbeat();
 

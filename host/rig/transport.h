@@ -32,12 +32,19 @@ struct PortSpec {
   std::string host;  // kTcp
   int tcp_port = 0;
   int baud = 115200;
+  // kTcp: how long each resolved address may take to answer the handshake; zero or less
+  // waits as long as the kernel does (about two minutes for a host that never answers).
+  std::chrono::milliseconds connect_timeout{2000};
 };
 
 // "/dev/ttyACM0", "/dev/serial/by-id/..." (any path: a serial device), "unix:PATH",
 // "tcp:HOST:PORT".
 Result<PortSpec> ParsePort(const std::string& text);
 
+// A serial port is held exclusively (flock, and TIOCEXCL for programs that do not flock)
+// until the transport is destroyed or finds its connection gone: a second opener, in this
+// process or another, gets an "in use" error naming the port and, where /proc says, the
+// holder.  Every error's `where` is the port ("/dev/...", "unix:PATH", "tcp:HOST:PORT").
 Result<std::unique_ptr<Transport>> OpenTransport(const PortSpec& spec);
 
 }  // namespace impasto::rig
