@@ -1,12 +1,14 @@
-// `impasto rig --port PORT identify|status|sequence FILE|lamp N on|off|clear` — talks to a
-// lamp controller (firmware or impasto-fw-sim) through impasto_rig.
+// `impasto rig --port PORT identify|status|dose|sequence FILE|lamp N on|off|clear` — talks to
+// a lamp controller (firmware or impasto-fw-sim) through impasto_rig.
 //
 // The client heartbeats while the command runs; when it exits the heartbeats stop, and a
 // controller left with a lamp on shuts that lamp off within 1 s (4 missed heartbeats) and
 // latches HEARTBEAT_LOST.  `lamp N on --hold-ms T` therefore holds the lamp T ms and then
 // switches it off itself.
 #include <CLI/CLI.hpp>
+#include <algorithm>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -28,6 +30,10 @@ struct RigArgs {
   int hold_ms = 0;
   double timeout_s = 0;
   bool stats = false;
+  int dose_lamp = -1;  // `dose --lamp N`, -1 all
+  int64_t window_limit_ms = -1;  // `dose --set-window-limit-ms`
+  int64_t max_on_ms = -1;
+  int64_t min_off_ms = -1;
 };
 
 Status PrintIdentity(rig::RigClient& c) {
@@ -40,12 +46,45 @@ Status PrintIdentity(rig::RigClient& c) {
   return OkStatus();
 }
 
+void PrintDose(const rig::LampDose& d) {
+  std::printf("lamp %d dose %u ms (max on %u ms) window %u/%u ms in %u s (ceiling %u ms) "
+              "min off %u ms%s\n",
+              d.lamp, d.dose_ms, d.max_on_ms, d.window_ms, d.window_limit_ms, d.window_s,
+              d.window_ceiling_ms, d.min_off_ms, d.restored ? " restored" : "");
+}
+
 Status PrintStatus(rig::RigClient& c) {
   IMPASTO_ASSIGN_OR_RETURN(rig::ControllerStatus s, c.GetStatus());
   std::printf("%s\n", rig::DescribeStatus(s).c_str());
   for (int lamp = 0; lamp < static_cast<int>(IMPASTO_LAMP_COUNT); ++lamp) {
     IMPASTO_ASSIGN_OR_RETURN(rig::LampDose d, c.GetDose(lamp));
-    std::printf("lamp %d dose %u ms (max on %u ms)\n", lamp, d.dose_ms, d.max_on_ms);
+    PrintDose(d);
+  }
+  return OkStatus();
+}
+
+// `dose [--lamp N] [--set-window-limit-ms MS --set-max-on-ms MS --set-min-off-ms MS]`: the
+// firmware's counters, and lowering its limits (it refuses anything past its ceilings).
+Status Dose(rig::RigClient& c, const RigArgs& args) {
+  const bool set = args.window_limit_ms >= 0 || args.max_on_ms >= 0 || args.min_off_ms >= 0;
+  if (set) {
+    if (args.window_limit_ms < 0 || args.max_on_ms < 0 || args.min_off_ms < 0) {
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "give all three of --set-window-limit-ms, --set-max-on-ms and "
+                       "--set-min-off-ms (see `impasto rig dose` for the current values)",
+                       "dose");
+    }
+    rig::DoseLimit l;
+    l.lamp = args.dose_lamp;
+    l.window_limit_ms = static_cast<uint32_t>(args.window_limit_ms);
+    l.max_on_ms = static_cast<uint32_t>(args.max_on_ms);
+    l.min_off_ms = static_cast<uint32_t>(args.min_off_ms);
+    IMPASTO_RETURN_IF_ERROR(c.SetDoseLimit(l));
+  }
+  for (int lamp = 0; lamp < static_cast<int>(IMPASTO_LAMP_COUNT); ++lamp) {
+    if (args.dose_lamp >= 0 && lamp != args.dose_lamp) continue;
+    IMPASTO_ASSIGN_OR_RETURN(rig::LampDose d, c.GetDose(lamp));
+    PrintDose(d);
   }
   return OkStatus();
 }
@@ -90,7 +129,13 @@ Status SwitchLamp(rig::RigClient& c, const RigArgs& args) {
   IMPASTO_RETURN_IF_ERROR(c.SetLamp(args.lamp, on));
   std::printf("lamp %d %s\n", args.lamp, on ? "on" : "off");
   if (on && args.hold_ms > 0) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(args.hold_ms));
+    // Held by this process: it stays the controller's live owner while it waits.
+    const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(args.hold_ms);
+    while (std::chrono::steady_clock::now() < end) {
+      c.Alive();
+      std::this_thread::sleep_for(std::min<std::chrono::steady_clock::duration>(
+          end - std::chrono::steady_clock::now(), std::chrono::milliseconds(100)));
+    }
     IMPASTO_RETURN_IF_ERROR(c.SetLamp(args.lamp, false));
     std::printf("lamp %d off after %d ms\n", args.lamp, args.hold_ms);
   } else if (on) {
@@ -110,6 +155,7 @@ void Run(CommandContext& ctx, const RigArgs& args, const std::string& action) {
   Status st = OkStatus();
   if (action == "identify") st = PrintIdentity(c);
   else if (action == "status") st = PrintStatus(c);
+  else if (action == "dose") st = Dose(c, args);
   else if (action == "sequence") st = RunSequence(c, args);
   else if (action == "lamp") st = SwitchLamp(c, args);
   else if (action == "clear") {
@@ -155,6 +201,18 @@ void Register_rig(CLI::App& app, CommandContext& ctx) {
   lamp->add_option("--hold-ms", args->hold_ms, "Keep it on this long, then switch it off")
       ->check(CLI::Range(0, static_cast<int>(IMPASTO_MAX_ON_MS)));
   lamp->callback([&ctx, args] { Run(ctx, *args, "lamp"); });
+  auto* dose = rig->add_subcommand(
+      "dose", "Print each lamp's dose counters and limits; optionally lower the limits");
+  dose->add_option("--lamp", args->dose_lamp, "Only this lamp (0-8); all by default")
+      ->check(CLI::Range(0, 8));
+  dose->add_option("--set-window-limit-ms", args->window_limit_ms,
+                   "Rolling-window budget per lamp, ms (at most the firmware's ceiling)")
+      ->check(CLI::Range(int64_t{0}, int64_t{UINT32_MAX}));
+  dose->add_option("--set-max-on-ms", args->max_on_ms, "Longest single switch-on, ms")
+      ->check(CLI::Range(int64_t{1}, int64_t{UINT32_MAX}));
+  dose->add_option("--set-min-off-ms", args->min_off_ms, "Shortest rest between switch-ons, ms")
+      ->check(CLI::Range(int64_t{0}, int64_t{UINT32_MAX}));
+  dose->callback([&ctx, args] { Run(ctx, *args, "dose"); });
   rig->add_subcommand("clear", "Clear a latched shutdown")
       ->callback([&ctx, args] { Run(ctx, *args, "clear"); });
 }

@@ -189,6 +189,9 @@ void Daemon::Tick() {
   }
   EnsureRig();
   if (rig_) {
+    // Proof of progress for the controller's heartbeat: a loop that stops ticking (a wedged
+    // daemon) stops the heartbeats, and the controller disarms on its own.
+    rig_->Alive();
     while (auto e = rig_->PollEvent()) {
       if (e->kind == rig::RigEvent::Kind::kShutdown || e->kind == rig::RigEvent::Kind::kDisconnected ||
           e->kind == rig::RigEvent::Kind::kReconnected || e->kind == rig::RigEvent::Kind::kStarting) {

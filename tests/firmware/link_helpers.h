@@ -41,7 +41,7 @@ inline int ListenUnix(const std::string& path) {
   return fd;
 }
 
-inline bool SendFrame(int fd, uint8_t seq, uint8_t id, const uint8_t* p, size_t n) {
+inline bool SendFrame(int fd, uint16_t seq, uint8_t id, const uint8_t* p, size_t n) {
   uint8_t buf[IMPASTO_MAX_ENCODED];
   size_t len = impasto_frame_encode(seq, id, p, n, buf, sizeof buf);
   // MSG_NOSIGNAL: a peer that has closed gives false here, not a SIGPIPE that kills the test.
@@ -49,7 +49,7 @@ inline bool SendFrame(int fd, uint8_t seq, uint8_t id, const uint8_t* p, size_t 
 }
 
 // Reads frames until one with `seq` arrives (events are skipped) or the timeout passes.
-inline bool ReadReply(int fd, impasto_deframer* d, uint8_t seq, impasto_frame* out,
+inline bool ReadReply(int fd, impasto_deframer* d, uint16_t seq, impasto_frame* out,
                       std::chrono::milliseconds timeout = std::chrono::milliseconds(2000)) {
   auto deadline = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < deadline) {

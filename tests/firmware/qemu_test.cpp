@@ -124,6 +124,18 @@ TEST(Qemu, IdentifySequenceHeartbeatLossClearAndRunAgain) {
   auto boot = Next(c, Kind::kStarting, milliseconds(1000));
   ASSERT_TRUE(boot) << "no STARTING message at boot";
   EXPECT_EQ(boot->reset_cause, IMPASTO_RESET_UNKNOWN);  // the emulator's RCC_CSR reads 0
+  // A reset nobody can name latches shutdown: a person must look before anything lights.
+  auto latched = c.GetStatus();
+  ASSERT_TRUE(latched.ok()) << latched.error().ToString();
+  EXPECT_EQ(latched->state, IMPASTO_STATE_SHUTDOWN);
+  EXPECT_EQ(latched->shutdown_reason, IMPASTO_SHUTDOWN_UNKNOWN_RESET);
+  EXPECT_EQ(latched->outputs & IMPASTO_OUTPUT_LAMP_POWER, 0);
+  EXPECT_FALSE(c.SetLamp(0, true).ok());
+  ASSERT_OK(c.ClearShutdown());
+  ASSERT_OK(c.Heartbeat());
+  auto armed = c.GetStatus();
+  ASSERT_TRUE(armed.ok()) << armed.error().ToString();
+  EXPECT_NE(armed->outputs & IMPASTO_OUTPUT_LAMP_POWER, 0);  // pulsed while armed
 
   RunAndCheckNineSteps(c);
   if (HasFatalFailure()) return;
@@ -209,7 +221,7 @@ TEST(Qemu, GarbageOnTheUsartGetsNoReplyAndLightsNothing) {
   impasto_deframer_init(&d);
   impasto_frame reply;
   uint8_t p[IMPASTO_MAX_PAYLOAD];
-  impasto_msg_identify id{IMPASTO_PROTOCOL_VERSION, impasto_schema_hash(), 0};
+  impasto_msg_identify id{IMPASTO_PROTOCOL_VERSION, impasto_schema_hash(), 0x9E11u, 0};
   // Bytes sent before the firmware has enabled its USART are dropped by the emulated USART,
   // so, like the real client, retry until the controller answers.
   bool identified = false;
@@ -223,6 +235,13 @@ TEST(Qemu, GarbageOnTheUsartGetsNoReplyAndLightsNothing) {
   ASSERT_TRUE(
       SendFrame(fd, 2, IMPASTO_MSG_HEARTBEAT, p, impasto_encode_heartbeat(&hb, p, sizeof p)));
   ASSERT_TRUE(ReadReply(fd, &d, 2, &reply));
+  // The emulator's reset cause is unknown: latched at boot.  Clear it (seq 3) so the
+  // commands below are judged on their own merits.
+  impasto_msg_clear_shutdown clear{IMPASTO_CLEAR_MAGIC, 0};
+  ASSERT_TRUE(SendFrame(fd, 3, IMPASTO_MSG_CLEAR_SHUTDOWN, p,
+                        impasto_encode_clear_shutdown(&clear, p, sizeof p)));
+  ASSERT_TRUE(ReadReply(fd, &d, 3, &reply));
+  EXPECT_EQ(reply.msg_id, IMPASTO_MSG_ACK);
   // 1 kB of noise (4x the RX ring: the ISR must mask RXNEIE and the loop recover), then an
   // oversized frame, then commands with a bad lamp index and an absurd duration.  The
   // emulated USART takes one byte per emulator main-loop turn, slow on a loaded host: hence
@@ -237,19 +256,19 @@ TEST(Qemu, GarbageOnTheUsartGetsNoReplyAndLightsNothing) {
   junk.push_back(0);
   ASSERT_EQ(write(fd, junk.data(), junk.size()), static_cast<ssize_t>(junk.size()));
   impasto_msg_set_lamp bad_lamp{9, 1, 0};
-  ASSERT_TRUE(SendFrame(fd, 3, IMPASTO_MSG_SET_LAMP, p,
+  ASSERT_TRUE(SendFrame(fd, 4, IMPASTO_MSG_SET_LAMP, p,
                         impasto_encode_set_lamp(&bad_lamp, p, sizeof p)));
-  ASSERT_TRUE(ReadReply(fd, &d, 3, &reply, milliseconds(15000)));
+  ASSERT_TRUE(ReadReply(fd, &d, 4, &reply, milliseconds(15000)));
   EXPECT_EQ(reply.msg_id, IMPASTO_MSG_NAK);
   EXPECT_EQ(reply.payload[0], IMPASTO_NAK_BAD_LAMP);
   impasto_msg_load_step absurd{0, 1, 65000, 100, 100, 0};
-  ASSERT_TRUE(SendFrame(fd, 4, IMPASTO_MSG_LOAD_STEP, p,
+  ASSERT_TRUE(SendFrame(fd, 5, IMPASTO_MSG_LOAD_STEP, p,
                         impasto_encode_load_step(&absurd, p, sizeof p)));
-  ASSERT_TRUE(ReadReply(fd, &d, 4, &reply));
+  ASSERT_TRUE(ReadReply(fd, &d, 5, &reply));
   EXPECT_EQ(reply.msg_id, IMPASTO_MSG_NAK);
   EXPECT_EQ(reply.payload[0], IMPASTO_NAK_BAD_DURATION);
-  ASSERT_TRUE(SendFrame(fd, 5, IMPASTO_MSG_GET_STATUS, nullptr, 0));
-  ASSERT_TRUE(ReadReply(fd, &d, 5, &reply));
+  ASSERT_TRUE(SendFrame(fd, 6, IMPASTO_MSG_GET_STATUS, nullptr, 0));
+  ASSERT_TRUE(ReadReply(fd, &d, 6, &reply));
   impasto_msg_status st;
   ASSERT_TRUE(impasto_decode_status(reply.payload, reply.payload_len, &st));
   EXPECT_EQ(st.lamp_mask, 0);

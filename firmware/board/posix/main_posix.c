@@ -1,11 +1,35 @@
 /* impasto-fw-sim: the firmware core as a Linux process.
  *   impasto-fw-sim --link unix:PATH|tcp:PORT|pty [--control PATH] [--reset-cause N]
+ *                  [--persist FILE]
  * tcp:0 picks a free loopback port; the chosen port ("tcp 127.0.0.1:N") and the pty's
- * path ("pty /dev/pts/N") are printed on stdout.
+ * path ("pty /dev/pts/N") are printed on stdout.  --persist keeps the memory that survives
+ * a reset (BKPSRAM on the board) in FILE across runs, as a backup battery would.
  * The link socket carries the wire protocol (one host at a time; a new connection replaces
- * the old one).  The control socket takes one text command per line and answers one line:
- *   get | door open|closed | xsync never|DELAY_US | current MA_PER_LAMP | reset [CAUSE] | quit
- * "get" prints: lamps=0xNNN trigger=B door=B state=N reason=N pulses=N writes=N */
+ * the old one).  The control socket takes one text command per line and answers one line,
+ * "ok", "error: ..." or, for get, the fields below:
+ *   get                      the pins and the core's state, one line (below)
+ *   door open|closed         the door interlock
+ *   xsync DELAY_US [LEN_US]  the contact closes DELAY_US after each trigger edge and
+ *                            releases LEN_US later (default 2000, 50000)
+ *   xsync never|stuck|norelease  no contact / always closed, no edges / closes, never opens
+ *   current MA_PER_LAMP      the current each lit lamp draws (default 6250)
+ *   stuck LAMP|none          LAMP (0-8) lit whatever the mask while the relay is on (a
+ *                            shorted MOSFET); repeat for more; none clears them all
+ *   reset [CAUSE]            an MCU reset with that reset cause (default 3, software)
+ *   brownout                 an MCU reset with cause 5 (brown-out)
+ *   hang MS                  the core is neither polled nor fed bytes for MS ms (the relay
+ *                            drops); past 500 ms the watchdog resets it 500 ms in (cause 4)
+ *   link drop|dup|reorder|corrupt RATE   per-frame fault, both directions (RATE 0-1; 0 off)
+ *   link off                 every link fault off
+ *   seed N                   reseeds the fault generator (default 1)
+ *   quit
+ * "get" prints: lamps=0xNNN trigger=B door=B state=N reason=N pulses=N writes=N relay=B
+ *   current=MA stuck=0xNNN hung=B drop=N dup=N reorder=N corrupt=N lit=0xNNN power=B
+ *   tx_dropped=N
+ * (lamps: commanded; lit: physically lit; relay: the master lamp power now; power: whether
+ * the core enables it; reason: the latched shutdown reason; pulses: trigger pulses;
+ * writes: lamp writes; drop..corrupt: faults injected so far; tx_dropped: frames the host's
+ * socket had no room for.) */
 #define _XOPEN_SOURCE 700
 #define _DEFAULT_SOURCE
 #include <arpa/inet.h>
@@ -23,6 +47,7 @@
 #include <unistd.h>
 
 #include "firmware/board/posix/board_posix.h"
+#include "firmware/board/posix/sim_posix.h"
 #include "firmware/core/board.h"
 #include "firmware/core/core.h"
 
@@ -81,55 +106,65 @@ static int OpenPty(void) {
   return fd;
 }
 
-static void Control(fw_core* core, int fd, char* line, uint32_t now) {
-  char reply[160];
-  int arg = 0;
-  if (strcmp(line, "get") == 0) {
-    snprintf(reply, sizeof reply,
-             "lamps=0x%03x trigger=%d door=%d state=%d reason=%d pulses=%u writes=%u\n",
-             g_pins.lamps, g_pins.trigger, g_pins.door_open, (int)fw_core_state(core),
-             core->shutdown_reason, g_pins.trigger_pulses, g_pins.lamp_writes);
-  } else if (strcmp(line, "door open") == 0 || strcmp(line, "door closed") == 0) {
-    g_pins.door_open = line[5] == 'o';
-    snprintf(reply, sizeof reply, "ok\n");
-  } else if (strcmp(line, "xsync never") == 0) {
-    g_pins.xsync_delay_us = -1;
-    snprintf(reply, sizeof reply, "ok\n");
-  } else if (sscanf(line, "xsync %d", &arg) == 1 && arg >= 0) {
-    g_pins.xsync_delay_us = arg;
-    snprintf(reply, sizeof reply, "ok\n");
-  } else if (sscanf(line, "current %d", &arg) == 1 && arg >= 0 && arg <= 65535) {
-    g_pins.ma_per_lamp = (uint16_t)arg;
-    snprintf(reply, sizeof reply, "ok\n");
-  } else if (strncmp(line, "reset", 5) == 0) {
-    /* A simulated MCU reset: all state lost, STARTING with the given cause. */
-    if (sscanf(line, "reset %d", &arg) != 1) arg = IMPASTO_RESET_SOFTWARE;
-    fw_core_init(core, IMPASTO_BOARD_POSIX, (uint8_t)arg, now);
-    snprintf(reply, sizeof reply, "ok\n");
-  } else if (strcmp(line, "quit") == 0) {
-    g_stop = 1;
-    snprintf(reply, sizeof reply, "ok\n");
-  } else {
-    snprintf(reply, sizeof reply, "error: unknown control command '%.80s'\n", line);
+/* Bytes from the host, whole frames after the link's faults. */
+static void DeliverToCore(void* ctx, const uint8_t* data, size_t len, uint32_t now) {
+  fw_core_rx((fw_core*)ctx, data, (uint32_t)len, now);
+}
+
+/* The control connection: lines are gathered across reads; an over-long one is answered
+ * with an error rather than run cut short. */
+typedef struct {
+  int fd;
+  char line[128];
+  size_t len;
+  bool overlong;
+} control_conn;
+
+/* Returns false when the peer has gone. */
+static bool ServiceControl(control_conn* cc, posix_sim* sim) {
+  char buf[256];
+  ssize_t got = read(cc->fd, buf, sizeof buf);
+  if (got < 0 && (errno == EINTR || errno == EAGAIN)) return true;
+  if (got <= 0) return false;
+  for (ssize_t i = 0; i < got; i++) {
+    if (buf[i] != '\n') {
+      if (cc->len + 1 < sizeof cc->line) cc->line[cc->len++] = buf[i];
+      else cc->overlong = true;
+      continue;
+    }
+    char reply[512];
+    cc->line[cc->len] = '\0';
+    if (cc->overlong) {
+      snprintf(reply, sizeof reply, "error: command longer than %zu bytes\n",
+               sizeof cc->line - 1);
+    } else {
+      posix_control(sim, cc->line, board_now_ticks(), reply, sizeof reply);
+    }
+    cc->len = 0;
+    cc->overlong = false;
+    if (write(cc->fd, reply, strlen(reply)) < 0) return false;
   }
-  if (write(fd, reply, strlen(reply)) < 0) return;
+  return true;
 }
 
 int main(int argc, char** argv) {
   const char* link = NULL;
   const char* control = NULL;
+  const char* persist = NULL;
   int reset_cause = IMPASTO_RESET_POWER_ON;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (strcmp(argv[i], "--link") == 0) link = argv[i + 1];
     else if (strcmp(argv[i], "--control") == 0) control = argv[i + 1];
     else if (strcmp(argv[i], "--reset-cause") == 0) reset_cause = atoi(argv[i + 1]);
+    else if (strcmp(argv[i], "--persist") == 0) persist = argv[i + 1];
     else {
       fprintf(stderr, "impasto-fw-sim: unknown option %s\n", argv[i]);
       return 2;
     }
   }
   if (link == NULL) {
-    fprintf(stderr, "usage: impasto-fw-sim --link unix:PATH|tcp:PORT|pty [--control PATH]\n");
+    fprintf(stderr, "usage: impasto-fw-sim --link unix:PATH|tcp:PORT|pty [--control PATH] "
+                    "[--reset-cause N] [--persist FILE]\n");
     return 2;
   }
   signal(SIGINT, OnSignal);
@@ -138,7 +173,7 @@ int main(int argc, char** argv) {
   int link_listen = -1;
   if (strncmp(link, "unix:", 5) == 0) link_listen = ListenUnix(link + 5);
   else if (strncmp(link, "tcp:", 4) == 0) link_listen = ListenTcp(atoi(link + 4));
-  else if (strcmp(link, "pty") == 0) g_pins.link_fd = OpenPty();
+  else if (strcmp(link, "pty") == 0) posix_link_attach(OpenPty());
   if (link_listen < 0 && g_pins.link_fd < 0) {
     fprintf(stderr, "impasto-fw-sim: cannot open link %s\n", link);
     return 1;
@@ -148,24 +183,30 @@ int main(int argc, char** argv) {
     fprintf(stderr, "impasto-fw-sim: cannot open control socket %s\n", control);
     return 1;
   }
-  int control_fd = -1;
-  char line[128];
-  size_t line_len = 0;
+  control_conn cc = {.fd = -1};
   static fw_core core; /* static: the same no-heap, fixed-RAM layout as on the MCU */
+  posix_sim sim = {.core = &core};
+  posix_persist_load(persist);
   fw_core_init(&core, IMPASTO_BOARD_POSIX, (uint8_t)reset_cause, board_now_ticks());
-  while (!g_stop) {
+  uint32_t last_save_ticks = board_now_ticks();
+  while (!g_stop && !sim.quit) {
     struct pollfd fds[4];
     int n = 0;
     int i_link_listen = -1, i_link = -1, i_ctl_listen = -1, i_ctl = -1;
-#define WATCH(fd, index)                            \
-  if ((fd) >= 0) {                                  \
-    (index) = n;                                    \
-    fds[n++] = (struct pollfd){(fd), POLLIN, 0};    \
+    /* A hung core reads nothing: the host's bytes wait in the kernel's socket buffer (and
+     * a hang-up is noticed after the hang, not spun on). */
+    short link_events =
+        (short)((sim.hung ? 0 : POLLIN) | (posix_link_tx_pending() ? POLLOUT : 0));
+    int link_fd = link_events != 0 ? g_pins.link_fd : -1;
+#define WATCH(fd, index, events)                       \
+  if ((fd) >= 0) {                                     \
+    (index) = n;                                       \
+    fds[n++] = (struct pollfd){(fd), (events), 0};     \
   }
-    WATCH(link_listen, i_link_listen);
-    WATCH(g_pins.link_fd, i_link);
-    WATCH(control_listen, i_ctl_listen);
-    WATCH(control_fd, i_ctl);
+    WATCH(link_listen, i_link_listen, POLLIN);
+    WATCH(link_fd, i_link, link_events);
+    WATCH(control_listen, i_ctl_listen, POLLIN);
+    WATCH(cc.fd, i_ctl, POLLIN);
 #undef WATCH
     /* 1 ms: the sim's scheduling granularity (the MCU loop spins much faster). */
     if (poll(fds, (nfds_t)n, 1) < 0) continue;
@@ -175,45 +216,51 @@ int main(int argc, char** argv) {
       if (fd >= 0) {
         fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK); /* a stalled host never blocks us */
         if (g_pins.link_fd >= 0) close(g_pins.link_fd);
-        g_pins.link_fd = fd;
+        posix_link_attach(fd);
+        i_link = -1; /* its revents were the old connection's */
       }
     }
-    if (i_link >= 0 && (fds[i_link].revents & (POLLIN | POLLHUP | POLLERR))) {
+    if (i_link >= 0 && !sim.hung && (fds[i_link].revents & (POLLIN | POLLHUP | POLLERR))) {
       uint8_t buf[256];
       ssize_t got = read(g_pins.link_fd, buf, sizeof buf);
       if (got > 0) {
-        fw_core_rx(&core, buf, (uint32_t)got, now);
+        posix_link_rx(buf, (size_t)got, now, DeliverToCore, &core);
       } else if (link_listen >= 0 && (got == 0 || (errno != EAGAIN && errno != EINTR))) {
         close(g_pins.link_fd); /* host gone; the heartbeat rule decides what that means */
-        g_pins.link_fd = -1;
+        posix_link_attach(-1);
       }
     }
     if (i_ctl_listen >= 0 && (fds[i_ctl_listen].revents & POLLIN)) {
       int fd = accept(control_listen, NULL, NULL);
       if (fd >= 0) {
-        if (control_fd >= 0) close(control_fd);
-        control_fd = fd;
-        line_len = 0;
+        if (cc.fd >= 0) close(cc.fd);
+        cc = (control_conn){.fd = fd};
+        i_ctl = -1;
       }
     }
-    if (i_ctl >= 0 && (fds[i_ctl].revents & (POLLIN | POLLHUP | POLLERR))) {
-      char c;
-      ssize_t got = read(control_fd, &c, 1);
-      if (got <= 0) {
-        close(control_fd);
-        control_fd = -1;
-      } else if (c == '\n') {
-        line[line_len] = '\0';
-        Control(&core, control_fd, line, now);
-        line_len = 0;
-      } else if (line_len + 1 < sizeof line) {
-        line[line_len++] = c;
-      }
+    if (i_ctl >= 0 && (fds[i_ctl].revents & (POLLIN | POLLHUP | POLLERR)) &&
+        !ServiceControl(&cc, &sim)) {
+      close(cc.fd);
+      cc.fd = -1;
     }
-    fw_core_poll(&core, board_now_ticks());
+    now = board_now_ticks();
+    posix_sim_step(&sim, now);
+    posix_link_service(now, !sim.hung, DeliverToCore, &core);
+    if (!sim.hung) fw_core_poll(&core, board_now_ticks());
+    if (persist != NULL && now - last_save_ticks >= 100000u) {
+      /* Every 100 ms at most: a killed sim loses at most the last 100 ms of dose. */
+      if (!posix_persist_save(persist)) {
+        fprintf(stderr, "impasto-fw-sim: cannot save %s: %s\n", persist, strerror(errno));
+      }
+      last_save_ticks = now;
+    }
   }
   board_set_lamps(0);
   board_set_trigger(false);
+  board_lamp_power(false);
+  if (persist != NULL && !posix_persist_save(persist)) {
+    fprintf(stderr, "impasto-fw-sim: cannot save %s: %s\n", persist, strerror(errno));
+  }
   if (g_pty_slave >= 0) close(g_pty_slave);
   if (control) unlink(control);
   if (strncmp(link, "unix:", 5) == 0) unlink(link + 5);

@@ -9,8 +9,9 @@ option(IMPASTO_WERROR "Treat warnings as errors" ON)
 
 set(root ${IMPASTO_ROOT})
 add_executable(impasto-fw-stm32f405
-  startup.c main.c clock.c timer.c usart.c board_stm32.c
-  ${root}/firmware/core/core.c ${root}/firmware/core/link.c ${root}/firmware/core/sequencer.c
+  startup.c main.c clock.c timer.c usart.c board_stm32.c adc.c xsync.c power.c
+  ${root}/firmware/core/core.c ${root}/firmware/core/dose.c ${root}/firmware/core/link.c
+  ${root}/firmware/core/sequencer.c
   ${root}/protocol/crc16.c ${root}/protocol/cobs.c ${root}/protocol/frame.c
   ${root}/protocol/messages.c)
 target_include_directories(impasto-fw-stm32f405 PRIVATE ${root})

@@ -7,8 +7,12 @@
 extern uint32_t _estack, _sidata, _sdata, _edata, _sbss, _ebss;
 int main(void);
 void USART1_IRQHandler(void);
+void EXTI15_10_IRQHandler(void);
 
 void Reset_Handler(void) {
+  /* Lamps, trigger and lamp power low and driven before anything else, a few microseconds
+   * after reset (firmware/README.md, "Power-up and reset"). */
+  stm32_outputs_low_at_reset();
   uint32_t* src = &_sidata;
   for (uint32_t* dst = &_sdata; dst < &_edata;) *dst++ = *src++;
   for (uint32_t* dst = &_sbss; dst < &_ebss;) *dst++ = 0;
@@ -17,7 +21,8 @@ void Reset_Handler(void) {
   }
 }
 
-/* Any fault or unexpected interrupt: lamps and trigger off, then spin until the watchdog
+/* Any fault or unexpected interrupt: every output low (lamps, trigger, lamp power: the
+ * pulse train stops, so the lamp supply drops too), then spin until the watchdog
  * resets the chip (which then boots latched in WATCHDOG_RESET). */
 void Fault_Handler(void) {
   stm32_all_outputs_off();
@@ -44,6 +49,8 @@ __attribute__((section(".isr_vector"), used)) static const vector kVectors[16 + 
     F1,                  /* SysTick: polled, never interrupts */
     F32, F4, F1,         /* IRQ 0-36 */
     USART1_IRQHandler,   /* IRQ 37 */
-    F32, F8, F4,         /* IRQ 38-81 */
+    F2,                  /* IRQ 38-39 */
+    EXTI15_10_IRQHandler, /* IRQ 40: EXTI lines 10-15 (X-sync is line 10) */
+    F32, F8, F1,         /* IRQ 41-81 */
 };
 _Static_assert(sizeof(kVectors) / sizeof(kVectors[0]) == 16 + IRQ_COUNT, "vector count");

@@ -13,7 +13,7 @@
 #define SYST_MAX 0x00FFFFFFu /* SysTick is 24 bits */
 
 static void Tim2Start(uint32_t prescaler) {
-  RCC_APB1ENR |= 1u << 0; /* TIM2 */
+  RCC_APB1ENR |= RCC_APB1ENR_TIM2EN;
   TIM2_CR1 = 0;
   TIM2_PSC = prescaler;
   TIM2_ARR = 0xFFFFFFFFu;

@@ -22,14 +22,15 @@ static uint16_t g_tx_head;
 static uint16_t g_tx_tail;
 
 void stm32_usart_init(uint32_t apb2_hz, uint32_t baud) {
-  RCC_AHB1ENR |= 1u << 0; /* GPIOA */
-  RCC_APB2ENR |= 1u << 4; /* USART1 */
+  RCC_AHB1ENR |= RCC_AHB1ENR_GPIOAEN;
+  RCC_APB2ENR |= RCC_APB2ENR_USART1EN;
   /* PA9 TX, PA10 RX: alternate function 7 (datasheet DS8626 table 9). */
   GPIO_MODER(GPIOA_BASE) = (GPIO_MODER(GPIOA_BASE) & ~(0xFu << 18)) | (0xAu << 18);
   GPIO_AFRH(GPIOA_BASE) = (GPIO_AFRH(GPIOA_BASE) & ~(0xFFu << 4)) | (0x77u << 4);
   /* Oversampling by 16: BRR holds USARTDIV in 1/16ths = f_pclk / baud (RM0090 §30.3.4). */
   USART_BRR = (apb2_hz + baud / 2u) / baud;
   USART_CR1 = USART_CR1_UE | USART_CR1_TE | USART_CR1_RE | USART_CR1_RXNEIE;
+  NVIC_IPR8(USART1_IRQN) = 0x40u; /* below X-sync (0x00): an edge's timestamp comes first */
   NVIC_ISER(USART1_IRQN / 32u) = 1u << (USART1_IRQN % 32u);
 }
 
