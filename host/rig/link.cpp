@@ -123,6 +123,7 @@ Result<impasto_frame> RigClient::Impl::Command(uint8_t msg_id, const uint8_t* pa
         return MakeError(ErrorCode::kInternal, "payload too large", what);
       }
       Pending p;
+      p.msg_id = msg_id;
       p.bytes.assign(buf, buf + n);
       pending_[seq] = std::move(p);
       order_.push_back(seq);

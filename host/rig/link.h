@@ -47,6 +47,7 @@ class RigClient::Impl {
   struct Pending {
     bool answered = false;
     bool reset = false;  // the controller restarted (STARTING) before answering
+    uint8_t msg_id = 0;
     impasto_frame reply{};
     int64_t recv_us = 0;
     std::vector<uint8_t> bytes;  // the encoded frame, for retransmission

@@ -159,9 +159,11 @@ void RigClient::Impl::OnEvent(const impasto_frame& f) {
   if (e.kind == RigEvent::Kind::kStarting) {
     // The MCU rebooted: its numbering restarts and a new session must be identified.  What
     // was in flight died with the old session: fail it now rather than after the retries.
+    // An IDENTIFY is the exception: it may have been sent to the booting controller before
+    // its UART listened, and its retransmit opens the new session.
     need_identify_ = true;
     for (auto& [seq, p] : pending_) {
-      if (!p.answered) p.reset = true;
+      if (!p.answered && p.msg_id != IMPASTO_MSG_IDENTIFY) p.reset = true;
     }
     reply_cv_.notify_all();
     expected_event_seq_ = static_cast<uint16_t>(e.event_seq + 1);

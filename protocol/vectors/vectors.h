@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -39,7 +40,43 @@ inline Result<std::vector<uint8_t>> ParseHex(const std::string& hex, const std::
   return out;
 }
 
-// Lines: "name seq id fields hex [expect]" (frames.txt) or "name hex verdict" (bad_frames).
+// The frames.txt line "# schema_hash 0xHHHHHHHH protocol_version N": the schema and the
+// version the vectors were generated from (generate.py's docstring).
+struct SchemaPin {
+  uint32_t schema_hash = 0;
+  int protocol_version = 0;
+};
+
+inline Result<SchemaPin> LoadSchemaPin(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) return MakeError(ErrorCode::kNotFound, "cannot open vector file", path.string());
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.rfind("# schema_hash ", 0) != 0) continue;
+    std::istringstream ss(line.substr(2));
+    std::string key_hash, hash, key_version;
+    SchemaPin pin;
+    ss >> key_hash >> hash >> key_version >> pin.protocol_version;
+    char* end = nullptr;
+    unsigned long v = std::strtoul(hash.c_str(), &end, 16);
+    if (!ss || key_version != "protocol_version" || hash.rfind("0x", 0) != 0 || *end != '\0' ||
+        v > 0xFFFFFFFFul) {
+      return MakeError(ErrorCode::kParse,
+                       "expected '# schema_hash 0xHHHHHHHH protocol_version N'",
+                       path.string() + ":" + std::to_string(line_no));
+    }
+    pin.schema_hash = static_cast<uint32_t>(v);
+    return pin;
+  }
+  return MakeError(ErrorCode::kNotFound,
+                   "no '# schema_hash' line: regenerate with protocol/vectors/generate.py",
+                   path.string());
+}
+
+// Lines: "name seq id fields hex [expect]" (frames.txt) or "name hex verdict" (bad_frames);
+// '#' lines (the schema pin among them) are skipped.
 inline Result<std::vector<Vector>> Load(const std::filesystem::path& path) {
   std::ifstream in(path);
   if (!in) return MakeError(ErrorCode::kNotFound, "cannot open vector file", path.string());

@@ -3,8 +3,9 @@
 
 impasto_test(impasto_fw_sim_test
   SOURCES sim_test.cpp sim_link_test.cpp sim_transport_test.cpp client_fault_test.cpp
+          sim_safety_test.cpp
   DEPS impasto_rig impasto_test_support
-  TIMEOUT 30)
+  TIMEOUT 60)
 target_compile_definitions(impasto_fw_sim_test PRIVATE
   IMPASTO_FW_SIM="$<TARGET_FILE:impasto-fw-sim>")
 add_dependencies(impasto_fw_sim_test impasto-fw-sim)

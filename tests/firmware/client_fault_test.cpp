@@ -60,7 +60,10 @@ class FakeController {
 };
 
 void ReplyIdentify(const impasto_frame& f, int fd, uint32_t hash) {
-  impasto_msg_identify_reply r{IMPASTO_PROTOCOL_VERSION, hash, 1000000, 1, 9, 32, 2, 0};
+  impasto_msg_identify id{};
+  impasto_decode_identify(f.payload, f.payload_len, &id);  // echo the session's nonce
+  impasto_msg_identify_reply r{IMPASTO_PROTOCOL_VERSION, hash, 1000000, 1, 9, 32, 2,
+                               id.session_nonce, 1, 0};
   uint8_t p[IMPASTO_MAX_PAYLOAD];
   SendFrame(fd, f.seq, IMPASTO_MSG_IDENTIFY_REPLY, p,
             impasto_encode_identify_reply(&r, p, sizeof p));

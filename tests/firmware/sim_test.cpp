@@ -173,6 +173,8 @@ TEST_F(SimTest, HeartbeatLossSwitchesOffAndLatchesUntilClear) {
   EXPECT_NE(refused.error().message.find("shut down"), std::string::npos);
   ASSERT_TRUE(c->ClearShutdown().ok());
   ASSERT_TRUE(c->Heartbeat().ok());
+  // The lamp rests its minimum off-time (200 ms) from the shutdown before it may relight.
+  std::this_thread::sleep_for(milliseconds(250));
   ASSERT_TRUE(c->SetLamp(2, true).ok());
   ASSERT_TRUE(c->SetLamp(2, false).ok());
   auto dose = c->GetDose(2);
