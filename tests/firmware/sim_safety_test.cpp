@@ -5,19 +5,11 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <map>
-#include <sstream>
 #include <thread>
 
-#include "child_process.h"
-#include "link_helpers.h"
-#include "rig/rig_client.h"
+#include "sim_fixture.h"
 
 namespace impasto::fw_test {
-
-using test_support::ChildProcess;
-using test_support::TempDir;
-using test_support::WaitForPath;
 namespace {
 
 using rig::RigClient;
@@ -27,60 +19,7 @@ using Kind = RigEvent::Kind;
 using std::chrono::milliseconds;
 using Clock = std::chrono::steady_clock;
 
-class SimSafetyTest : public ::testing::Test {
- protected:
-  void SetUp() override {
-    link_ = (dir_.path() / "link.sock").string();
-    control_path_ = (dir_.path() / "ctl.sock").string();
-    ASSERT_TRUE(sim_.Start({IMPASTO_FW_SIM, "--link", "unix:" + link_, "--control",
-                            control_path_}, dir_.path() / "sim.log"));
-    ASSERT_TRUE(WaitForPath(control_path_, milliseconds(3000))) << "simulator did not start";
-    control_ = ConnectUnix(control_path_);
-    ASSERT_GE(control_, 0);
-  }
-  void TearDown() override {
-    if (control_ >= 0) close(control_);
-    sim_.Stop();
-  }
-  std::string Control(const std::string& cmd) {
-    std::string line = cmd + "\n";
-    if (write(control_, line.data(), line.size()) < 0) return "";
-    std::string reply;
-    char c;
-    while (read(control_, &c, 1) == 1 && c != '\n') reply += c;
-    return reply;
-  }
-  // `get`'s key=value fields as numbers (hex for 0x...).
-  std::map<std::string, long> Get() {
-    std::map<std::string, long> out;
-    std::istringstream in(Control("get"));
-    std::string kv;
-    while (in >> kv) {
-      size_t eq = kv.find('=');
-      if (eq == std::string::npos) continue;
-      out[kv.substr(0, eq)] = std::strtol(kv.c_str() + eq + 1, nullptr, 0);
-    }
-    return out;
-  }
-  std::unique_ptr<RigClient> Connect(RigOptions o = {}) {
-    o.port = "unix:" + link_;
-    auto c = RigClient::Connect(o);
-    EXPECT_TRUE(c.ok()) << c.error().ToString();
-    return c.ok() ? std::move(*c) : nullptr;
-  }
-  static std::optional<RigEvent> Next(RigClient& c, Kind kind, milliseconds timeout) {
-    auto deadline = Clock::now() + timeout;
-    while (Clock::now() < deadline) {
-      auto e = c.WaitEvent(milliseconds(10));
-      if (e && e->kind == kind) return e;
-    }
-    return std::nullopt;
-  }
-  TempDir dir_;
-  ChildProcess sim_;
-  std::string link_, control_path_;
-  int control_ = -1;
-};
+using SimSafetyTest = SimTest;
 
 // Issue: "Within 100 ms of `stuck N` the core latches and drops the relay."  The lamp is lit
 // regardless of the mask (a shorted MOSFET) and draws current while the relay is on.
