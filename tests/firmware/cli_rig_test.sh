@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # `impasto rig` end to end against impasto-fw-sim: identify, a 9-step sequence, a lamp held
-# and released, status with doses, a heartbeat-loss shutdown left by `lamp N on`, clear.
+# and released, status with doses, dose limits, a heartbeat-loss shutdown left by
+# `lamp N on`, clear.
 # Usage: cli_rig_test.sh IMPASTO FW_SIM SEQUENCE_JSON
 set -euo pipefail
 impasto="$1"; sim="$2"; seq="$3"
@@ -27,6 +28,22 @@ out="$("$impasto" rig --port "$port" status)"
 grep -q "state=idle" <<<"$out" || fail "status: $out"
 dose="$(sed -n 's/^lamp 4 dose \([0-9]*\) ms.*/\1/p' <<<"$out")"
 [ "$dose" -ge 300 ] || fail "lamp 4 dose $dose ms < 300 ms held"
+
+# The firmware's dose counters and limits: lamp 4's window holds what was just lit; a limit
+# past the compiled ceiling is refused by the controller, a lower one is taken.
+out="$("$impasto" rig --port "$port" dose --lamp 4)"
+window="$(sed -n 's/.* window \([0-9]*\)\/600000 ms in 3600 s .*/\1/p' <<<"$out")"
+[ -n "$window" ] && [ "$window" -ge 300 ] || fail "dose window: $out"
+set +e
+err="$("$impasto" rig --port "$port" dose --lamp 3 --set-window-limit-ms 600001 \
+       --set-max-on-ms 20000 --set-min-off-ms 200 2>&1)"; rc=$?
+set -e
+[ "$rc" -ne 0 ] || fail "a limit above the ceiling was accepted"
+grep -q "ceiling" <<<"$err" || fail "ceiling refusal not explained: $err"
+out="$("$impasto" rig --port "$port" dose --lamp 3 --set-window-limit-ms 90000 \
+       --set-max-on-ms 5000 --set-min-off-ms 1000)"
+grep -Eq "lamp 3 dose [0-9]+ ms \(max on 5000 ms\) window [0-9]+/90000 ms .* min off 1000 ms" <<<"$out" \
+  || fail "lowered limit not reported: $out"
 
 # Bad input: lamp 9 and a missing sequence file are refused by the command line (CLI11's
 # range and existing-file checks) before anything reaches the controller.
