@@ -1,5 +1,6 @@
 # impasto_capture: the Camera interface (capture.h) and its backends — V4L2 and libcamera
-# behind IMPASTO_WITH_V4L2 / IMPASTO_WITH_LIBCAMERA, and the simulated stack-replay camera.
+# behind IMPASTO_WITH_V4L2 / IMPASTO_WITH_LIBCAMERA, and the simulated camera (stack replay, or
+# closed loop on the lamp controller simulator's control socket).
 # Only these sources see V4L2 or libcamera types.
 set(capture_private_deps "")
 if(IMPASTO_WITH_LIBCAMERA)
@@ -19,6 +20,6 @@ target_compile_definitions(impasto_capture PRIVATE
   IMPASTO_WITH_LIBCAMERA=$<BOOL:${IMPASTO_WITH_LIBCAMERA}>)
 
 impasto_test(impasto_capture_test
-  SOURCES pixel_convert_test.cpp camera_test.cpp
+  SOURCES pixel_convert_test.cpp camera_test.cpp sim_camera_test.cpp
   DEPS impasto_capture
   TIMEOUT 60)

@@ -63,10 +63,30 @@ Result<std::vector<CameraInfo>> ListLibcameraCameras();
 std::unique_ptr<Camera> MakeLibcameraCamera(std::string camera_id, StreamRequest request = {});
 
 // --- Simulated ------------------------------------------------------------------------
-// Replays the frames of a stack directory (anything imaging::ReadStack reads) in order;
-// CaptureFrame() fails with kOutOfRange after the last frame.
+// The argument of a "sim:" camera spec: "STACK_DIR" or "STACK_DIR?control=CONTROL_SOCKET".
+//   STACK_DIR alone: replays the stack's frames (anything imaging::ReadStack reads) in order;
+//     CaptureFrame() fails with kOutOfRange after the last frame.
+//   with ?control=: closed loop.  Each CaptureFrame() asks the lamp controller simulator
+//     (impasto-fw-sim's control socket, firmware/README.md) `get` and returns what the camera
+//     would see under the lamps lit at that moment (`lit=`, or `lamps=` from a simulator
+//     that does not report `lit`): stack frame k (0-based, the stack's own order) is
+//     controller lamp bit k; no lamp gives the stack's dark frame (a frame at its black
+//     level when it has none); several lamps give the sum of their frames minus (n - 1)
+//     darks, clamped to 0..65535, since light adds linearly.  A lit bit with no frame in the
+//     stack is kNotFound naming the bit; an unreachable controller is kDevice naming the
+//     socket.  Frames are read on first use and kept until Close().
+// Only the last "?control=" separates the socket, so a directory name with '?' still works.
+struct SimCameraSpec {
+  std::filesystem::path stack_dir;
+  std::filesystem::path control_socket;  // empty = in-order replay
+};
+// Splits the argument; kInvalidArgument (naming `arg`) for an empty directory or socket.
+Result<SimCameraSpec> ParseSimCameraSpec(const std::string& arg);
+
 Result<std::vector<CameraInfo>> ListSimCameras(const std::filesystem::path& stack_dir);
-std::unique_ptr<Camera> MakeSimCamera(std::filesystem::path stack_dir);
+// `arg` as above.  An argument ParseSimCameraSpec refuses gives a camera whose Open() fails
+// with that error.
+std::unique_ptr<Camera> MakeSimCamera(const std::string& arg);
 
 // Which backends this build compiled in (for `impasto --version` style reports).
 bool HaveV4l2Backend();

@@ -1,8 +1,27 @@
-// The simulated camera: replays a stack directory's frames in order.  A fake where no device
-// can exist (CI, the demo); it goes through the same Camera interface as the real backends so
-// the daemon's capture loop is tested end to end without hardware.
+// The simulated camera, in two modes (capture.h): in-order replay of a stack directory, and a
+// closed loop in which each frame is what the lamps the controller simulator has lit would
+// show.  A fake where no device can exist (CI, the demo); it goes through the same Camera
+// interface as the real backends so the daemon's capture loop is tested end to end without
+// hardware.  Replay cannot catch a sequencing bug (a job that lit AZ045 got a frame labelled
+// AZ090 and passed); the closed loop can, because the frame follows the lit lamps.
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstring>
+#include <map>
+#include <optional>
+#include <sstream>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "capture/capture.h"
 #include "imaging/stack_io.h"
@@ -10,9 +29,133 @@
 namespace impasto::capture {
 namespace {
 
-class SimCamera final : public Camera {
+constexpr const char* kControlKey = "?control=";
+// The controller's reply deadline when CaptureFrame() is given no timeout of its own.
+constexpr int kDefaultReplyTimeoutMs = 1000;
+constexpr size_t kMaxReplyBytes = 4096;  // a `get` line is ~200 bytes
+
+std::string MaskText(uint32_t mask) {
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "0x%03X", static_cast<unsigned>(mask));
+  return buf;
+}
+
+// --- The controller's control socket ---------------------------------------------------
+
+// One `get` on its own connection, closed again at once: impasto-fw-sim serves one control
+// connection at a time (a new one replaces the old), so holding one open would cut off the
+// tests and tools that also query it.
+Result<std::string> AskGet(const std::filesystem::path& socket_path, int timeout_ms) {
+  const std::string where = socket_path.string();
+  sockaddr_un addr{};
+  addr.sun_family = AF_UNIX;
+  if (where.size() >= sizeof addr.sun_path) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "control socket path is longer than " +
+                         std::to_string(sizeof addr.sun_path - 1) + " bytes",
+                     where);
+  }
+  std::memcpy(addr.sun_path, where.c_str(), where.size() + 1);
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  if (fd < 0) return MakeError(ErrorCode::kIo, std::string("socket: ") + std::strerror(errno), where);
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  if (::connect(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0) {
+    return MakeError(ErrorCode::kDevice,
+                     std::string("cannot reach the lamp controller's control socket: ") +
+                         std::strerror(errno),
+                     where);
+  }
+  const char request[] = "get\n";
+  if (::send(fd, request, sizeof request - 1, MSG_NOSIGNAL) != static_cast<ssize_t>(sizeof request - 1)) {
+    return MakeError(ErrorCode::kDevice,
+                     std::string("cannot send `get` to the lamp controller: ") + std::strerror(errno),
+                     where);
+  }
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  std::string line;
+  for (;;) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
+        deadline - std::chrono::steady_clock::now());
+    pollfd p{fd, POLLIN, 0};
+    const int ready = left.count() > 0 ? ::poll(&p, 1, static_cast<int>(left.count())) : 0;
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready == 0) {
+      return MakeError(ErrorCode::kTimeout,
+                       "the lamp controller did not answer `get` within " +
+                           std::to_string(timeout_ms) + " ms",
+                       where);
+    }
+    char buf[512];
+    const ssize_t got = ready < 0 ? -1 : ::recv(fd, buf, sizeof buf, 0);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) {
+      return MakeError(ErrorCode::kDevice,
+                       got == 0 ? "the lamp controller closed the control socket before answering `get`"
+                                : std::string("reading the lamp controller's answer: ") + std::strerror(errno),
+                       where);
+    }
+    line.append(buf, static_cast<size_t>(got));
+    if (const size_t nl = line.find('\n'); nl != std::string::npos) return line.substr(0, nl);
+    if (line.size() > kMaxReplyBytes) {
+      return MakeError(ErrorCode::kProtocol, "the answer to `get` has no end of line", where);
+    }
+  }
+}
+
+// The lit mask from a `get` line: `lit=` (physically lit), else `lamps=` (commanded) from a
+// simulator too old to report `lit`.
+Result<uint32_t> LitMask(const std::string& line, const std::string& where) {
+  if (line.rfind("error", 0) == 0) {
+    return MakeError(ErrorCode::kDevice, "the lamp controller refused `get`: " + line, where);
+  }
+  std::optional<std::string> lit, lamps;
+  std::istringstream in(line);
+  for (std::string field; in >> field;) {
+    if (field.rfind("lit=", 0) == 0) lit = field.substr(4);
+    if (field.rfind("lamps=", 0) == 0) lamps = field.substr(6);
+  }
+  const std::optional<std::string>& value = lit ? lit : lamps;
+  if (!value) {
+    return MakeError(ErrorCode::kProtocol, "the answer to `get` has neither lit= nor lamps=: \"" + line + "\"",
+                     where);
+  }
+  errno = 0;
+  char* end = nullptr;
+  const unsigned long mask = std::strtoul(value->c_str(), &end, 0);
+  if (value->empty() || *end != '\0' || errno != 0 || mask > 0xFFFFFFFFul || (*value)[0] == '-') {
+    return MakeError(ErrorCode::kProtocol,
+                     std::string(lit ? "lit=" : "lamps=") + *value + " is not a lamp mask", where);
+  }
+  return static_cast<uint32_t>(mask);
+}
+
+// --- The two cameras -------------------------------------------------------------------
+
+CameraInfo SimInfo(const std::filesystem::path& dir, const imaging::ImageU16* shape) {
+  CameraInfo info;
+  info.backend = "sim";
+  info.id = dir.string();
+  info.model = "impasto-sim";
+  if (shape != nullptr) {
+    info.sensor_width_px = shape->width();
+    info.sensor_height_px = shape->height();
+    info.formats.push_back(shape->channels() == 1 ? "Y16" : "RGB48");
+  }
+  return info;
+}
+
+Error StackError(Error e, const std::filesystem::path& dir) {
+  e.message = "sim camera cannot read its stack: " + e.message;
+  if (e.where.empty()) e.where = dir.string();
+  return e;
+}
+
+class ReplayCamera final : public Camera {
  public:
-  explicit SimCamera(std::filesystem::path dir) : dir_(std::move(dir)) {}
+  explicit ReplayCamera(std::filesystem::path dir) : dir_(std::move(dir)) {}
 
   Status Open() override {
     if (open_) return OkStatus();
@@ -20,12 +163,7 @@ class SimCamera final : public Camera {
     options.load_white = false;  // a camera delivers frames only; white is its own capture
     options.load_dark = false;
     auto stack = imaging::ReadStack(dir_, options);
-    if (!stack.ok()) {
-      Error e = stack.error();
-      e.message = "sim camera cannot read its stack: " + e.message;
-      if (e.where.empty()) e.where = dir_.string();
-      return e;
-    }
+    if (!stack.ok()) return StackError(stack.error(), dir_);
     stack_ = std::move(stack).value();
     next_ = 0;
     open_ = true;
@@ -33,17 +171,7 @@ class SimCamera final : public Camera {
   }
 
   Result<CameraInfo> Describe() const override {
-    CameraInfo info;
-    info.backend = "sim";
-    info.id = dir_.string();
-    info.model = "impasto-sim";
-    if (open_) {
-      info.sensor_width_px = stack_.width();
-      info.sensor_height_px = stack_.height();
-      const int channels = stack_.frames.empty() ? 0 : stack_.frames.front().image.channels();
-      info.formats.push_back(channels == 1 ? "Y16" : "RGB48");
-    }
-    return info;
+    return SimInfo(dir_, open_ && !stack_.frames.empty() ? &stack_.frames.front().image : nullptr);
   }
 
   Result<imaging::ImageU16> CaptureFrame(int /*timeout_ms*/) override {
@@ -73,21 +201,174 @@ class SimCamera final : public Camera {
   bool open_ = false;
 };
 
+class ClosedLoopCamera final : public Camera {
+ public:
+  explicit ClosedLoopCamera(SimCameraSpec spec) : spec_(std::move(spec)) {}
+
+  // Reads the first frame (for the shape) and the dark frame; the others on first use.
+  Status Open() override {
+    if (open_) return OkStatus();
+    imaging::StackReadOptions options;
+    options.lights = {1};
+    options.load_white = false;
+    auto stack = imaging::ReadStack(spec_.stack_dir, options);
+    if (!stack.ok()) return StackError(stack.error(), spec_.stack_dir);
+    imaging::ImageU16 first = std::move(stack->frames.front().image);
+    if (stack->dark) {
+      dark_ = std::move(*stack->dark);
+      if (dark_.channels() != first.channels()) {
+        if (dark_.channels() != 1) {
+          return MakeError(ErrorCode::kParse,
+                           "sim camera: the dark frame has " + std::to_string(dark_.channels()) +
+                               " channels, the frames " + std::to_string(first.channels()),
+                           spec_.stack_dir.string());
+        }
+        dark_ = Replicate(dark_, first.channels());  // a grey dark for a colour stack
+      }
+    } else {
+      // No dark frame: the sensor's no-light code.
+      const double black = std::clamp(std::round(stack->black_level), 0.0, 65535.0);
+      dark_ = imaging::ImageU16(first.width(), first.height(), first.channels(),
+                                static_cast<uint16_t>(black));
+    }
+    frames_.clear();
+    frames_.emplace(0, std::move(first));
+    open_ = true;
+    return OkStatus();
+  }
+
+  Result<CameraInfo> Describe() const override {
+    return SimInfo(spec_.stack_dir, open_ ? &dark_ : nullptr);
+  }
+
+  // The lamps lit at the moment of the `get` decide the frame.
+  Result<imaging::ImageU16> CaptureFrame(int timeout_ms) override {
+    if (!open_) {
+      return MakeError(ErrorCode::kInvalidArgument, "camera is not open", spec_.stack_dir.string());
+    }
+    const std::string socket = spec_.control_socket.string();
+    IMPASTO_ASSIGN_OR_RETURN(const std::string line,
+                             AskGet(spec_.control_socket, timeout_ms > 0 ? timeout_ms : kDefaultReplyTimeoutMs));
+    IMPASTO_ASSIGN_OR_RETURN(const uint32_t mask, LitMask(line, socket));
+    if (mask == 0) return dark_;
+    std::vector<const imaging::ImageU16*> lit;
+    for (int bit = 0; bit < 32; ++bit) {
+      if (((mask >> bit) & 1u) == 0) continue;
+      IMPASTO_ASSIGN_OR_RETURN(const imaging::ImageU16* frame, Frame(bit, mask));
+      lit.push_back(frame);
+    }
+    if (lit.size() == 1) return *lit.front();
+    // Light adds: each lit frame is dark + signal, so n frames hold n darks and the sum
+    // keeps one.  Clamped as a sensor clips (and at 0 where noise would go below).
+    imaging::ImageU16 out = dark_;
+    const int64_t extra_darks = static_cast<int64_t>(lit.size()) - 1;
+    for (size_t i = 0; i < out.sample_count(); ++i) {
+      int64_t sum = -extra_darks * dark_.data()[i];
+      for (const imaging::ImageU16* f : lit) sum += f->data()[i];
+      out.data()[i] = static_cast<uint16_t>(std::clamp<int64_t>(sum, 0, 65535));
+    }
+    return out;
+  }
+
+  void Close() override {
+    open_ = false;
+    frames_.clear();
+    dark_ = {};
+  }
+
+ private:
+  static imaging::ImageU16 Replicate(const imaging::ImageU16& grey, int channels) {
+    imaging::ImageU16 out(grey.width(), grey.height(), channels);
+    for (size_t p = 0; p < grey.pixel_count(); ++p)
+      for (int c = 0; c < channels; ++c) out.data()[p * channels + c] = grey.data()[p];
+    return out;
+  }
+
+  // Stack frame `bit` (0-based), read once.
+  Result<const imaging::ImageU16*> Frame(int bit, uint32_t mask) {
+    if (auto it = frames_.find(bit); it != frames_.end()) return &it->second;
+    const std::string what = "controller lamp bit " + std::to_string(bit) + " is lit (mask " +
+                             MaskText(mask) + ")";
+    imaging::StackReadOptions options;
+    options.lights = {bit + 1};
+    options.load_white = false;
+    options.load_dark = false;
+    auto stack = imaging::ReadStack(spec_.stack_dir, options);
+    if (!stack.ok()) {
+      Error e = stack.error();
+      // The reader's "light N does not exist": the stack has fewer lamps than the bit.
+      const bool missing = e.code == ErrorCode::kOutOfRange;
+      e.code = missing ? ErrorCode::kNotFound : e.code;
+      e.message = what + (missing ? " but the stack has no frame for it (" : " but its frame cannot be read (") +
+                  e.ToString() + ")";
+      e.where = spec_.stack_dir.string();
+      return e;
+    }
+    imaging::ImageU16 image = std::move(stack->frames.front().image);
+    if (!image.SameShape(dark_)) {
+      return MakeError(ErrorCode::kParse,
+                       what + " but its frame is " + std::to_string(image.width()) + "x" +
+                           std::to_string(image.height()) + "x" + std::to_string(image.channels()) +
+                           ", the stack's first " + std::to_string(dark_.width()) + "x" +
+                           std::to_string(dark_.height()) + "x" + std::to_string(dark_.channels()),
+                       spec_.stack_dir.string());
+    }
+    return &frames_.emplace(bit, std::move(image)).first->second;
+  }
+
+  SimCameraSpec spec_;
+  imaging::ImageU16 dark_;  // the stack's dark, or its black level; the shape of every frame
+  std::map<int, imaging::ImageU16> frames_;  // by controller lamp bit, read on first use
+  bool open_ = false;
+};
+
+// A spec ParseSimCameraSpec refused: every call reports why.
+class BadSpecCamera final : public Camera {
+ public:
+  explicit BadSpecCamera(Error error) : error_(std::move(error)) {}
+  Status Open() override { return error_; }
+  Result<CameraInfo> Describe() const override { return error_; }
+  Result<imaging::ImageU16> CaptureFrame(int) override { return error_; }
+  void Close() override {}
+
+ private:
+  Error error_;
+};
+
 }  // namespace
+
+Result<SimCameraSpec> ParseSimCameraSpec(const std::string& arg) {
+  SimCameraSpec spec;
+  const size_t q = arg.rfind(kControlKey);
+  spec.stack_dir = arg.substr(0, q);
+  if (q != std::string::npos) {
+    spec.control_socket = arg.substr(q + std::strlen(kControlKey));
+    if (spec.control_socket.empty()) {
+      return MakeError(ErrorCode::kInvalidArgument, "\"?control=\" names no control socket", arg);
+    }
+  }
+  if (spec.stack_dir.empty()) {
+    return MakeError(ErrorCode::kInvalidArgument, "sim camera names no stack directory", arg);
+  }
+  return spec;
+}
 
 Result<std::vector<CameraInfo>> ListSimCameras(const std::filesystem::path& stack_dir) {
   std::error_code ec;
   if (!std::filesystem::exists(stack_dir, ec)) {
     return MakeError(ErrorCode::kNotFound, "no such stack directory", stack_dir.string());
   }
-  SimCamera camera(stack_dir);
+  ReplayCamera camera(stack_dir);
   IMPASTO_RETURN_IF_ERROR(camera.Open());
   IMPASTO_ASSIGN_OR_RETURN(CameraInfo info, camera.Describe());
   return std::vector<CameraInfo>{std::move(info)};
 }
 
-std::unique_ptr<Camera> MakeSimCamera(std::filesystem::path stack_dir) {
-  return std::make_unique<SimCamera>(std::move(stack_dir));
+std::unique_ptr<Camera> MakeSimCamera(const std::string& arg) {
+  auto spec = ParseSimCameraSpec(arg);
+  if (!spec.ok()) return std::make_unique<BadSpecCamera>(spec.error());
+  if (spec->control_socket.empty()) return std::make_unique<ReplayCamera>(std::move(spec->stack_dir));
+  return std::make_unique<ClosedLoopCamera>(std::move(spec).value());
 }
 
 }  // namespace impasto::capture

@@ -15,7 +15,8 @@ configure_file(commands.inc.in ${CMAKE_CURRENT_BINARY_DIR}/generated/cli/command
 
 set(cli_libs "")
 foreach(lib impasto_common impasto_spectral impasto_imaging impasto_archive impasto_render
-            impasto_sim impasto_estimator impasto_calib impasto_rig impasto_capture impasto_io)
+            impasto_sim impasto_estimator impasto_calib impasto_rig impasto_capture impasto_io
+            impasto_daemon)
   if(TARGET ${lib})
     list(APPEND cli_libs ${lib})
   endif()

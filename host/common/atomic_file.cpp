@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <random>
 #include <system_error>
@@ -22,40 +23,128 @@ fs::path TempNameFor(const fs::path& target) {
   return dir.empty() ? fs::path(name) : dir / name;
 }
 
+fs::path DirOf(const fs::path& p) {
+  const fs::path d = p.parent_path();
+  return d.empty() ? fs::path(".") : d;
+}
+
 Status FsyncPath(const fs::path& path) {
-  int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return MakeError(ErrorCode::kIo, std::strerror(errno), path.string());
   const int rc = ::fsync(fd);
+  const int err = errno;
   ::close(fd);
-  if (rc != 0) return MakeError(ErrorCode::kIo, std::strerror(errno), path.string());
+  if (rc != 0) return MakeError(ErrorCode::kIo, std::strerror(err), path.string());
   return OkStatus();
 }
 
-}  // namespace
-
-Status WriteFileAtomically(const fs::path& path, std::string_view bytes) {
-  AtomicOutput out(path);
-  int fd = ::open(out.temp_path().c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    return MakeError(ErrorCode::kIo, std::string("cannot create: ") + std::strerror(errno),
-                     out.temp_path().string());
+// rename(2) that fails with EEXIST instead of replacing.  renameat2(RENAME_NOREPLACE) where
+// the filesystem has it; otherwise link(2) + unlink(2), which is just as atomic about the
+// check (link never replaces).  Returns 0 or an errno.
+int RenameNoReplaceErrno(const fs::path& from, const fs::path& to) {
+  if (::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), RENAME_NOREPLACE) == 0) return 0;
+  if (errno != EINVAL && errno != ENOSYS && errno != ENOTSUP) return errno;
+  if (::link(from.c_str(), to.c_str()) != 0) return errno;
+  if (::unlink(from.c_str()) != 0) {
+    const int err = errno;
+    ::unlink(to.c_str());  // undo: a file under both names would be two jobs
+    return err;
   }
+  return 0;
+}
+
+Error RenameError(int err, const fs::path& from, const fs::path& to) {
+  if (err == EEXIST) {
+    return MakeError(ErrorCode::kInvalidArgument, "already exists (never overwritten)",
+                     to.string());
+  }
+  if (err == ENOENT && ::access(from.c_str(), F_OK) != 0) {
+    return MakeError(ErrorCode::kNotFound, "no such file to move", from.string());
+  }
+  return MakeError(ErrorCode::kIo,
+                   "cannot move " + from.string() + " here: " + std::strerror(err), to.string());
+}
+
+// Renames the fsync'd temporary `temp` to `target` (replacing it or not) and fsyncs the
+// directory.
+Status PublishFile(const fs::path& temp, const fs::path& target, bool replace) {
+  if (replace) {
+    if (::rename(temp.c_str(), target.c_str()) != 0) {
+      return MakeError(ErrorCode::kIo, std::string("rename failed: ") + std::strerror(errno),
+                       target.string());
+    }
+  } else if (const int err = RenameNoReplaceErrno(temp, target); err != 0) {
+    return RenameError(err, temp, target);
+  }
+  return FsyncDir(DirOf(target));
+}
+
+Status WriteImpl(const fs::path& path, std::string_view bytes, bool replace) {
+  const fs::path temp = TempNameFor(path);
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) {
+    return MakeError(ErrorCode::kIo,
+                     "cannot create the temporary " + temp.filename().string() + ": " +
+                         std::strerror(errno),
+                     path.string());
+  }
+  // Every exit below closes `fd` and, unless published, removes the temporary.
+  auto fail = [&](const std::string& what, int err, bool close_fd) -> Error {
+    if (close_fd) ::close(fd);
+    ::unlink(temp.c_str());
+    return MakeError(ErrorCode::kIo, what + ": " + std::strerror(err), path.string());
+  };
   size_t done = 0;
   while (done < bytes.size()) {
     const ssize_t n = ::write(fd, bytes.data() + done, bytes.size() - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      const std::string why = std::strerror(errno);
-      ::close(fd);
-      return MakeError(ErrorCode::kIo, "write failed: " + why, path.string());
+      return fail("write failed", errno, true);
     }
     done += static_cast<size_t>(n);
   }
-  if (::fsync(fd) != 0 || ::close(fd) != 0) {
-    return MakeError(ErrorCode::kIo, std::string("flush failed: ") + std::strerror(errno),
-                     path.string());
+  if (::fsync(fd) != 0) return fail("flush failed", errno, true);
+  if (::close(fd) != 0) return fail("flush failed", errno, false);
+  const Status published = PublishFile(temp, path, replace);
+  if (!published.ok()) ::unlink(temp.c_str());  // gone already if the rename happened
+  return published;
+}
+
+}  // namespace
+
+Status WriteFileAtomically(const fs::path& path, std::string_view bytes) {
+  return WriteImpl(path, bytes, /*replace=*/true);
+}
+
+Status WriteNewFileAtomically(const fs::path& path, std::string_view bytes) {
+  return WriteImpl(path, bytes, /*replace=*/false);
+}
+
+Status FsyncDir(const fs::path& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) {
+    const int err = errno;
+    return MakeError(err == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIo,
+                     std::string("cannot open the directory to fsync it: ") + std::strerror(err),
+                     dir.string());
   }
-  return out.Commit();
+  const int rc = ::fsync(fd);
+  const int err = errno;
+  ::close(fd);
+  if (rc != 0) {
+    return MakeError(ErrorCode::kIo, std::string("directory fsync failed: ") + std::strerror(err),
+                     dir.string());
+  }
+  return OkStatus();
+}
+
+Status RenameNoReplace(const fs::path& from, const fs::path& to) {
+  if (const int err = RenameNoReplaceErrno(from, to); err != 0) return RenameError(err, from, to);
+  // The new name first: if only one of the two reaches the disk, the file is not lost.
+  IMPASTO_RETURN_IF_ERROR(FsyncDir(DirOf(to)));
+  std::error_code ec;
+  if (fs::equivalent(DirOf(to), DirOf(from), ec)) return OkStatus();
+  return FsyncDir(DirOf(from));
 }
 
 AtomicOutput::AtomicOutput(fs::path target)
@@ -74,10 +163,12 @@ Status AtomicOutput::Commit() {
     return MakeError(ErrorCode::kIo, "nothing was written", target_.string());
   }
   IMPASTO_RETURN_IF_ERROR(FsyncPath(temp_));
-  fs::rename(temp_, target_, ec);
-  if (ec) return MakeError(ErrorCode::kIo, "rename failed: " + ec.message(), target_.string());
-  committed_ = true;
-  return OkStatus();
+  if (::rename(temp_.c_str(), target_.c_str()) != 0) {
+    return MakeError(ErrorCode::kIo, std::string("rename failed: ") + std::strerror(errno),
+                     target_.string());
+  }
+  committed_ = true;  // the temporary is gone even if the directory fsync fails
+  return FsyncDir(DirOf(target_));
 }
 
 }  // namespace impasto

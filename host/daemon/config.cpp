@@ -1,6 +1,7 @@
 // Config parsing: every key is checked for type and range and named in its error.
 #include "daemon/config.h"
 
+#include <cmath>
 #include <fstream>
 #include <set>
 #include <sstream>
@@ -64,6 +65,22 @@ class KeyReader {
     *out = x;
     return OkStatus();
   }
+  // A number above `lo` (or at it, when lo_inclusive).  Absent leaves *out alone.
+  Status Number(const std::string& key, double lo, bool lo_inclusive, double* out) const {
+    if (!obj_.contains(key)) return OkStatus();
+    const json& v = obj_[key];
+    if (!v.is_number()) {
+      return MakeError(ErrorCode::kInvalidArgument, "must be a number", Field(key));
+    }
+    const double x = v.get<double>();
+    if (!(lo_inclusive ? x >= lo : x > lo) || !std::isfinite(x)) {
+      return MakeError(ErrorCode::kOutOfRange,
+                       std::string("must be a number ") + (lo_inclusive ? ">= " : "> ") + Num(lo),
+                       Field(key));
+    }
+    *out = x;
+    return OkStatus();
+  }
   Status Bool(const std::string& key, bool* out) const {
     if (!obj_.contains(key)) return OkStatus();
     if (!obj_[key].is_boolean()) {
@@ -74,6 +91,11 @@ class KeyReader {
   }
 
  private:
+  static std::string Num(double x) {
+    std::ostringstream os;
+    os << x;
+    return os.str();
+  }
   Status Missing(const std::string& key, bool required) const {
     if (!required) return OkStatus();
     return MakeError(ErrorCode::kNotFound, "required key is missing", Field(key));
@@ -95,6 +117,37 @@ Status ReadTiming(const json& obj, const std::string& where, LampTiming* t) {
   if (t->settle_ms + t->exposure_ms > kMaxLampMs) {
     return MakeError(ErrorCode::kOutOfRange,
                      "settle_ms + exposure_ms exceeds the controller's 20 s lamp limit", where);
+  }
+  return OkStatus();
+}
+
+// dose_budget: {"default_lux_h": B, "artworks": {"ID": B, ...}}, every B > 0 lux·h.
+Status ReadBudgets(const json& obj, const std::string& where, DaemonConfig* c) {
+  if (!obj.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", where);
+  KeyReader r(obj, where);
+  IMPASTO_RETURN_IF_ERROR(r.CheckKnown({"default_lux_h", "artworks"}));
+  if (r.Has("default_lux_h")) {
+    double b = 0.0;
+    IMPASTO_RETURN_IF_ERROR(r.Number("default_lux_h", 0.0, false, &b));
+    c->default_budget_lux_h = b;
+  }
+  if (!r.Has("artworks")) return OkStatus();
+  const json& a = obj["artworks"];
+  const std::string aw = r.Field("artworks");
+  if (!a.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", aw);
+  for (auto it = a.begin(); it != a.end(); ++it) {
+    const std::string key = aw + "." + it.key();
+    if (it.key().empty()) {
+      return MakeError(ErrorCode::kInvalidArgument, "artwork id must not be empty", key);
+    }
+    if (!it.value().is_number()) {
+      return MakeError(ErrorCode::kInvalidArgument, "must be a number of lux·h", key);
+    }
+    const double b = it.value().get<double>();
+    if (!(b > 0.0) || !std::isfinite(b)) {
+      return MakeError(ErrorCode::kOutOfRange, "must be a number of lux·h > 0", key);
+    }
+    c->artwork_budget_lux_h[it.key()] = b;
   }
   return OkStatus();
 }
@@ -127,7 +180,8 @@ Result<DaemonConfig> ParseConfig(const std::string& json_text, const std::string
   IMPASTO_RETURN_IF_ERROR(r.CheckKnown(
       {"rig", "camera", "calibration", "spool", "output", "modbus", "lamps", "heartbeat_ms",
        "poll_ms", "auto_run", "frame_timeout_ms", "rig_max_attempts", "max_saturated_fraction",
-       "min_signal_fraction", "max_dark_fraction", "estimator_threads", "preview_illuminant"}));
+       "min_signal_fraction", "max_dark_fraction", "estimator_threads", "preview_illuminant",
+       "dose_budget", "fault_latch_after", "min_free_mb", "frame_retries"}));
   DaemonConfig c;
   std::string s;
   IMPASTO_RETURN_IF_ERROR(r.String("rig", true, &c.rig));
@@ -179,6 +233,13 @@ Result<DaemonConfig> ParseConfig(const std::string& json_text, const std::string
   IMPASTO_RETURN_IF_ERROR(r.Fraction("max_dark_fraction", &c.max_dark_fraction));
   IMPASTO_RETURN_IF_ERROR(r.Int("estimator_threads", 0, 256, &c.estimator_threads));
   IMPASTO_RETURN_IF_ERROR(r.String("preview_illuminant", false, &c.preview_illuminant));
+  if (r.Has("dose_budget")) {
+    IMPASTO_RETURN_IF_ERROR(ReadBudgets(doc["dose_budget"], r.Field("dose_budget"), &c));
+  }
+  IMPASTO_RETURN_IF_ERROR(r.Int("fault_latch_after", 1, 1000, &c.fault_latch_after));
+  IMPASTO_RETURN_IF_ERROR(r.Number("min_free_mb", 0.0, true, &c.min_free_mb));
+  // More than a few retakes means the controller keeps interrupting: a fault, not bad luck.
+  IMPASTO_RETURN_IF_ERROR(r.Int("frame_retries", 0, 5, &c.frame_retries));
   return c;
 }
 
@@ -191,6 +252,12 @@ Result<DaemonConfig> LoadConfig(const std::filesystem::path& path) {
                            ParseConfig(ss.str(), path.string(), path.parent_path()));
   c.source = path;
   return c;
+}
+
+std::optional<double> DaemonConfig::BudgetLuxH(const std::string& artwork) const {
+  const auto it = artwork_budget_lux_h.find(artwork);
+  if (it != artwork_budget_lux_h.end()) return it->second;
+  return default_budget_lux_h;
 }
 
 LampTiming TimingFor(const DaemonConfig& config, const std::string& lamp_name) {

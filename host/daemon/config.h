@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <string>
 
 #include "common/result.h"
@@ -40,6 +41,16 @@ struct DaemonConfig {
   double max_dark_fraction = 0.05;     // dark frame mean above black, as a fraction of range
   int estimator_threads = 0;           // 0 = all cores
   std::string preview_illuminant = "D65";
+  // Light-dose budgets in lux·h (1 lux·h = 3600 lux·s), checked against the dose ledger
+  // before a job lights any lamp: an artwork's own entry, else the default, else none.
+  std::optional<double> default_budget_lux_h;          // dose_budget.default_lux_h
+  std::map<std::string, double> artwork_budget_lux_h;  // dose_budget.artworks, by artwork id
+  int fault_latch_after = 2;           // one failure cause on N jobs in a row stops the queue
+  double min_free_mb = 256.0;          // free space needed under `output` before a job is claimed
+  int frame_retries = 2;               // retakes of a frame whose step a controller event spoilt
+
+  // The budget that applies to `artwork`; nullopt = none.
+  std::optional<double> BudgetLuxH(const std::string& artwork) const;
 };
 
 // Parses JSON text.  `where` names the source in errors ("impastod.json").  Relative paths are

@@ -32,6 +32,10 @@ TEST(Config, MinimalFileGetsDocumentedDefaultsAndRelativePathsResolveAgainstItsF
   EXPECT_EQ(c->heartbeat_ms, 250);
   EXPECT_TRUE(c->auto_run);
   EXPECT_EQ(TimingFor(*c, "TOP").settle_ms, 200);
+  EXPECT_FALSE(c->BudgetLuxH("rembrandt_1642").has_value());  // no budget unless configured
+  EXPECT_EQ(c->fault_latch_after, 2);
+  EXPECT_DOUBLE_EQ(c->min_free_mb, 256.0);
+  EXPECT_EQ(c->frame_retries, 2);
 }
 
 TEST(Config, UnknownTopLevelKeyIsNamed) {
@@ -81,6 +85,48 @@ TEST(Config, LampOnTimeBeyondTheControllersTwentySecondLimitIsRefused) {
   const Error e = ParseError(With(R"("lamps": {"TOP": {"settle_ms": 15000, "exposure_ms": 5000}})"));
   EXPECT_EQ(e.where, "booth.json: lamps.TOP");
   EXPECT_EQ(e.code, ErrorCode::kOutOfRange);
+}
+
+TEST(Config, ArtworkBudgetOverridesTheDefaultAndOthersGetTheDefault) {
+  auto c = ParseConfig(With(R"("dose_budget": {"default_lux_h": 50,
+                                               "artworks": {"rembrandt_1642": 12.5}})"),
+                       "booth.json", "");
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_DOUBLE_EQ(*c->BudgetLuxH("rembrandt_1642"), 12.5);
+  EXPECT_DOUBLE_EQ(*c->BudgetLuxH("vermeer"), 50.0);
+  // Per-artwork budgets without a default: the others have none.
+  c = ParseConfig(With(R"("dose_budget": {"artworks": {"rembrandt_1642": 12.5}})"), "booth.json",
+                  "");
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_FALSE(c->BudgetLuxH("vermeer").has_value());
+}
+
+TEST(Config, BadDoseBudgetsAreNamedWithTheirPath) {
+  EXPECT_EQ(ParseError(With(R"("dose_budget": {"default_lux_h": 0})")).where,
+            "booth.json: dose_budget: default_lux_h");
+  EXPECT_EQ(ParseError(With(R"("dose_budget": {"default_lux_h": "50"})")).where,
+            "booth.json: dose_budget: default_lux_h");
+  EXPECT_EQ(ParseError(With(R"("dose_budget": {"default": 50})")).where,
+            "booth.json: dose_budget: default");
+  const Error e = ParseError(With(R"("dose_budget": {"artworks": {"vermeer": -3}})"));
+  EXPECT_EQ(e.where, "booth.json: dose_budget: artworks.vermeer");
+  EXPECT_EQ(e.code, ErrorCode::kOutOfRange);
+  EXPECT_EQ(ParseError(With(R"("dose_budget": {"artworks": ["vermeer"]})")).where,
+            "booth.json: dose_budget: artworks");
+  EXPECT_EQ(ParseError(With(R"("dose_budget": 50)")).where, "booth.json: dose_budget");
+}
+
+TEST(Config, FaultLatchFreeSpaceAndFrameRetriesAreReadAndRangeChecked) {
+  auto c = ParseConfig(With(R"("fault_latch_after": 3, "min_free_mb": 0, "frame_retries": 5)"),
+                       "booth.json", "");
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_EQ(c->fault_latch_after, 3);
+  EXPECT_DOUBLE_EQ(c->min_free_mb, 0.0);
+  EXPECT_EQ(c->frame_retries, 5);
+  EXPECT_EQ(ParseError(With(R"("fault_latch_after": 0)")).where, "booth.json: fault_latch_after");
+  EXPECT_EQ(ParseError(With(R"("fault_latch_after": 1.5)")).where, "booth.json: fault_latch_after");
+  EXPECT_EQ(ParseError(With(R"("min_free_mb": -1)")).where, "booth.json: min_free_mb");
+  EXPECT_EQ(ParseError(With(R"("frame_retries": 6)")).where, "booth.json: frame_retries");
 }
 
 }  // namespace

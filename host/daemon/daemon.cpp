@@ -3,12 +3,20 @@
 
 #include <cstdio>
 
+#include "daemon/frame_store.h"
+#include "daemon/log.h"
+#include "protocol/messages.h"
+#include "protocol/names.h"
+
 namespace impasto::daemon {
 namespace {
 
-void Log(const std::string& line) {
-  std::fprintf(stderr, "%s impastod: %s\n", UtcNow().c_str(), line.c_str());
-}
+// Panel code for "the controller is latched" (booth_state fault): a device error.
+uint16_t ControllerFaultCode() { return io::PanelErrorCode(ErrorCode::kDevice); }
+
+// What makes two failures "the same cause" for the fault latch: the code and where it
+// happened (a missing camera device, a calibration folder), not the frame-specific message.
+std::string CauseOf(const Error& e) { return std::string(ErrorCodeName(e.code)) + "|" + e.where; }
 
 }  // namespace
 
@@ -16,7 +24,7 @@ void Daemon::Note(const std::string& event, nlohmann::json fields) {
   const Status s = journal_.Append(event, std::move(fields));
   // The journal is the record of what happened overnight: a failure is loud, not fatal (the
   // lamps' safety does not depend on it).
-  if (!s.ok()) Log("journal: " + s.error().ToString());
+  if (!s.ok()) log::Error("journal: " + s.error().ToString());
 }
 
 Daemon::Daemon(DaemonConfig config) : config_(std::move(config)), paused_(!config_.auto_run) {}
@@ -34,60 +42,95 @@ Status Daemon::Start() {
   std::error_code ec;
   std::filesystem::create_directories(config_.output, ec);
   if (ec) return MakeError(ErrorCode::kIo, "cannot create the output folder: " + ec.message(), config_.output.string());
+  std::filesystem::create_directories(config_.spool / "requests", ec);
   IMPASTO_RETURN_IF_ERROR(journal_.Open(config_.spool / "journal.jsonl"));
+  IMPASTO_RETURN_IF_ERROR(ledger_.Open(config_.output / "dose.jsonl"));
   if (config_.modbus_port != 0) {
     IMPASTO_RETURN_IF_ERROR(panel_.Start(config_.modbus_address, config_.modbus_port));
     panel_on_ = true;
   }
   Note("daemon_started", {{"config", config_.source.string()}, {"rig", config_.rig},
-                                           {"camera", config_.camera}});
+                          {"camera", config_.camera}});
+  // A lamp the dead daemon had lit is charged up to now: the ledger over-counts, never under.
+  const int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                             std::chrono::system_clock::now().time_since_epoch()).count();
+  auto closed = ledger_.CloseOpenExposures(now_ms, "daemon restarted");
+  if (!closed.ok()) return closed.error();
+  if (*closed > 0) {
+    Note("dose_recovered", {{"open_exposures_closed", *closed}});
+    log::Warn(std::to_string(*closed) + " lamp exposure(s) left open by a crash were closed at restart");
+  }
+  RigLink::Options lo;
+  lo.rig.port = config_.rig;
+  lo.rig.heartbeat_period = std::chrono::milliseconds(config_.heartbeat_ms);
+  lo.rig.max_attempts = config_.rig_max_attempts;
+  link_ = std::make_unique<RigLink>(lo, [this](const std::string& event, const std::string& line) {
+    Note(event, {{"message", line}});
+    log::Info("controller: " + line);
+  });
+  link_->Start();
   Publish();
-  EnsureRig();
   const std::vector<ClaimedJob> left = spool_->Running();
   if (!left.empty()) {
-    // Safety first: the dead daemon may have left a lamp lit.  (Had the link been down, the
-    // controller already switched it off: 4 missed heartbeats, firmware/README.md.)
-    if (rig_ && rig_->connected()) {
-      const Status off = LampsOff(rig_.get());
-      if (!off.ok()) Log("lamps off after restart failed: " + off.error().ToString());
-    }
+    // Safety first: the dead daemon may have left a lamp lit.  (The controller cuts it on its
+    // own 1 s after the heartbeats stopped: firmware/README.md.)
+    link_->RequestLampsOff();
     for (const ClaimedJob& j : left) {
-      const Error e = MakeError(ErrorCode::kInternal, "interrupted", "daemon restarted during the job");
-      nlohmann::json result = {{"job_file", j.file}, {"error", ErrorJson(e)}, {"recovered", UtcNow()}};
-      IMPASTO_RETURN_IF_ERROR(spool_->Finish(j, false, result));
-      Note("failed", {{"job_file", j.file}, {"error", ErrorJson(e)}});
-      Log("job " + j.file + " was interrupted by a restart: failed");
-      ++failed_;
+      nlohmann::json result = {{"job_file", j.file}, {"interrupted", UtcNow()},
+                               {"error", ErrorJson(MakeError(ErrorCode::kInternal, "interrupted",
+                                                             "daemon restarted during the job"))}};
+      // What the job already has and what the painting already received, for the operator
+      // who decides whether to resume it.
+      auto spec = ReadJobFile(j.path, j.file);
+      if (spec.ok()) {
+        result["name"] = spec->name;
+        result["artwork"] = spec->artwork;
+        result["frames_saved"] = SavedFrameLamps(config_.output / spec->name);
+        auto dose = ledger_.Artwork(spec->artwork);
+        if (dose.ok()) result["artwork_dose_lux_s"] = dose->total_lux_s;
+      }
+      IMPASTO_RETURN_IF_ERROR(spool_->Interrupt(j, result));
+      Note("interrupted", result);
+      log::Warn("job " + j.file + " was interrupted by a restart: moved to interrupted/ (resume it with `impasto booth resume`)");
+      ++interrupted_;
     }
   }
   return OkStatus();
 }
 
-void Daemon::EnsureRig() {
-  const auto now = std::chrono::steady_clock::now();
-  if (rig_ || now < next_connect_) return;
-  next_connect_ = now + std::chrono::seconds(1);
-  rig::RigOptions o;
-  o.port = config_.rig;
-  o.heartbeat_period = std::chrono::milliseconds(config_.heartbeat_ms);
-  o.max_attempts = config_.rig_max_attempts;
-  auto c = rig::RigClient::Connect(o);
-  if (!c.ok()) {
-    if (!link_reported_down_) Log("lamp controller not reachable (retrying): " + c.error().ToString());
-    link_reported_down_ = true;
-    return;
+bool Daemon::ReadyForJob() {
+  const ControllerSnapshot c = link_->Snapshot();
+  if (fault_latched_) return false;
+  if (!c.connected || !c.status_known) {
+    fault_reason_ = c.last_error.empty() ? "lamp controller not connected"
+                                         : "lamp controller: " + c.last_error;
+    return false;
   }
-  rig_ = std::move(c).value();
-  link_reported_down_ = false;
-  Note("rig_connected", {{"rig", config_.rig}});
-  Log("connected to the lamp controller on " + config_.rig);
+  if (c.state == IMPASTO_STATE_SHUTDOWN) {
+    // The controller latched (watchdog, door, over-time, stuck lamp, a crash's heartbeat
+    // loss): nothing is claimed until a person has looked and cleared it.
+    const std::string reason = std::string("lamp controller shut down: ") +
+                               impasto_shutdown_reason_name(c.shutdown_reason) + " (detail " +
+                               std::to_string(c.shutdown_detail) + "); clear it with `impasto booth clear`";
+    if (reason != fault_reason_) {
+      Note("fault", {{"reason", reason}});
+      log::Error(reason);
+    }
+    fault_reason_ = reason;
+    last_error_ = ControllerFaultCode();
+    return false;
+  }
+  fault_reason_.clear();
+  return true;
 }
 
 void Daemon::StartNextJob() {
-  if (job_ || paused_ || !rig_ || !rig_->connected()) return;
+  if (job_ || paused_ || !ReadyForJob()) return;
+  std::shared_ptr<rig::RigClient> rig = link_->client();
+  if (!rig) return;
   auto claimed = spool_->ClaimNext();
   if (!claimed.ok()) {
-    Log(claimed.error().ToString());
+    log::Error(claimed.error().ToString());
     last_error_ = io::PanelErrorCode(claimed.error().code);
     return;
   }
@@ -95,21 +138,62 @@ void Daemon::StartNextJob() {
     if (!config_.auto_run) paused_ = true;  // start_request ran the queue to its end
     return;
   }
-  job_ = **claimed;
+  const ClaimedJob job = **claimed;
+  // Names never collide: a job file or an output name already used is refused, never run.
+  std::string collision;
+  auto spec = ReadJobFile(job.path, job.file);
+  if (spool_->FileUsed(job.file)) {
+    collision = "a job file named " + job.file + " was already run (see done/, failed/, interrupted/)";
+  } else if (spec.ok()) {
+    collision = OutputCollision(config_.output / spec->name, spec->resume);
+  }
+  if (!collision.empty()) {
+    const Error e = MakeError(ErrorCode::kInvalidArgument, "refused: " + collision, job.file);
+    const Status s = spool_->Refuse(job, {{"job_file", job.file}, {"error", ErrorJson(e)}});
+    if (!s.ok()) log::Error("cannot file the refused job: " + s.error().ToString());
+    Note("refused", {{"job_file", job.file}, {"error", ErrorJson(e)}});
+    log::Error("job " + job.file + " " + e.message);
+    ++failed_;
+    last_error_ = io::PanelErrorCode(e.code);
+    return;
+  }
+  job_ = job;
   Note("claimed", {{"job_file", job_->file}});
-  Log("job " + job_->file + " started");
+  log::Info("job " + job_->file + " started");
   progress_.phase = JobPhase::kQueued;
   progress_.cancel = false;
   progress_.current_lamp = -1;
+  progress_.lamps_done = 0;
+  progress_.lamps_total = 0;
   worker_done_ = false;
   cancel_cause_.clear();
-  const JobContext ctx{&config_, rig_.get(), &journal_, &progress_};
-  // The worker holds its own reference: the loop never drops the client under a running job.
-  worker_ = std::thread([this, ctx, rig = rig_, job = *job_] {
+  const JobContext ctx{&config_, rig.get(), &journal_, &progress_, link_.get(), &ledger_};
+  // The worker holds its own reference: the client outlives the job whatever the link does.
+  worker_ = std::thread([this, ctx, rig, job = *job_] {
     (void)rig;
     outcome_ = RunJob(job, ctx);
     worker_done_ = true;
   });
+}
+
+void Daemon::RecordOutcome(const JobOutcome& out) {
+  if (out.ok || out.error.message == "stopped") {
+    last_cause_.clear();
+    same_cause_count_ = 0;
+    return;
+  }
+  const std::string cause = CauseOf(out.error);
+  same_cause_count_ = cause == last_cause_ ? same_cause_count_ + 1 : 1;
+  last_cause_ = cause;
+  if (same_cause_count_ >= config_.fault_latch_after) {
+    // The same failure on every job in turn (a bad camera path, a hanging camera, a missing
+    // calibration) would burn the night's queue: stop and wait for a person.
+    fault_latched_ = true;
+    fault_reason_ = "the same failure on " + std::to_string(same_cause_count_) +
+                    " consecutive jobs: " + out.error.ToString() + "; clear with `impasto booth clear`";
+    Note("fault", {{"reason", fault_reason_}});
+    log::Error("queue stopped: " + fault_reason_);
+  }
 }
 
 void Daemon::ReapJob(bool wait) {
@@ -124,20 +208,21 @@ void Daemon::ReapJob(bool wait) {
   }
   out.result["finished"] = UtcNow();
   const Status s = spool_->Finish(*job_, out.ok, out.result);
-  if (!s.ok()) Log("cannot file the job's result: " + s.error().ToString());
+  if (!s.ok()) log::Error("cannot file the job's result: " + s.error().ToString());
   if (out.ok) {
     ++completed_;
     Note("done", {{"job_file", job_->file}, {"archive", out.result.value("archive", "")}});
-    Log("job " + job_->file + " done: " + out.result.value("archive", ""));
+    log::Info("job " + job_->file + " done: " + out.result.value("archive", ""));
   } else {
     ++failed_;
     // Belt and braces: the worker switched the lamps off on its way out; say it again from
-    // the loop in case its last command was lost.
-    if (rig_ && rig_->connected()) (void)LampsOff(rig_.get());
+    // the link's thread in case its last command was lost.
+    link_->RequestLampsOff();
     if (out.error.message != "stopped") last_error_ = io::PanelErrorCode(out.error.code);
     Note("failed", {{"job_file", job_->file}, {"error", ErrorJson(out.error)}});
-    Log("job " + job_->file + " failed: " + out.error.ToString());
+    log::Error("job " + job_->file + " failed: " + out.error.ToString());
   }
+  RecordOutcome(out);
   job_.reset();
 }
 
@@ -145,10 +230,10 @@ void Daemon::Stop(const std::string& cause) {
   if (!job_) return;
   cancel_cause_ = cause;
   progress_.cancel = true;
-  // Lamps off now, from the loop, without waiting for the worker to notice; the worker's own
-  // clean-up switches them off again after its last command (firmware/core/link.c: ABORT
-  // clears the sequence and the manual mask).
-  if (rig_ && rig_->connected()) (void)LampsOff(rig_.get());
+  // Lamps off now, without waiting for the worker to notice; the worker's own clean-up
+  // switches them off again after its last command (firmware/core/link.c: ABORT clears the
+  // sequence and the manual mask, and runs ahead of any command still in flight).
+  link_->RequestLampsOff();
   Note("stop_requested", {{"job_file", job_->file}, {"cause", cause}});
 }
 
@@ -163,7 +248,7 @@ void Daemon::Publish() {
                                                                   : io::BoothState::kCapturing;
     }
   } else {
-    st.state = rig_ && rig_->connected() ? io::BoothState::kIdle : io::BoothState::kFault;
+    st.state = fault_reason_.empty() ? io::BoothState::kIdle : io::BoothState::kFault;
   }
   st.current_lamp = progress_.current_lamp.load();
   st.last_error_code = last_error_;
@@ -172,6 +257,28 @@ void Daemon::Publish() {
   const size_t queued = spool_ ? spool_->Pending().size() : 0;
   st.jobs_queued = static_cast<uint16_t>(std::min<size_t>(queued, 65535));
   (void)panel_.Publish(st);
+}
+
+// Operator requests dropped as files into spool/requests/ by `impasto booth clear` (the
+// daemon owns the controller's port exclusively, so the CLI cannot clear it directly).
+void Daemon::TakeRequests() {
+  const std::filesystem::path clear = config_.spool / "requests" / "clear_fault";
+  std::error_code ec;
+  if (!std::filesystem::exists(clear, ec)) return;
+  std::filesystem::remove(clear, ec);
+  Note("clear_requested", {{"fault", fault_reason_}});
+  log::Info("clear-fault requested" + (fault_reason_.empty() ? std::string() : ": " + fault_reason_));
+  fault_latched_ = false;
+  last_cause_.clear();
+  same_cause_count_ = 0;
+  if (link_->Snapshot().state == IMPASTO_STATE_SHUTDOWN) {
+    link_->RequestClear([this](Status s) {
+      if (s.ok()) Note("controller_cleared");
+      else Note("controller_clear_failed", {{"error", ErrorJson(s.error())}});
+      log::Info(s.ok() ? "controller shutdown cleared" : "controller clear failed: " + s.error().ToString());
+    });
+  }
+  fault_reason_.clear();
 }
 
 void Daemon::Tick() {
@@ -187,27 +294,18 @@ void Daemon::Tick() {
       }
     }
   }
-  EnsureRig();
-  if (rig_) {
-    // Proof of progress for the controller's heartbeat: a loop that stops ticking (a wedged
-    // daemon) stops the heartbeats, and the controller disarms on its own.
-    rig_->Alive();
-    while (auto e = rig_->PollEvent()) {
-      if (e->kind == rig::RigEvent::Kind::kShutdown || e->kind == rig::RigEvent::Kind::kDisconnected ||
-          e->kind == rig::RigEvent::Kind::kReconnected || e->kind == rig::RigEvent::Kind::kStarting) {
-        Note("rig_event", {{"message", rig::DescribeEvent(*e)}});
-        Log("controller: " + rig::DescribeEvent(*e));
-      }
-    }
-  }
+  // Proof of progress for the controller's heartbeat: a loop that stops ticking (a wedged
+  // daemon) stops the heartbeats, and the controller disarms on its own.
+  link_->LoopAlive();
+  TakeRequests();
   ReapJob(false);
   StartNextJob();
   Publish();
 }
 
 int Daemon::Run(const std::atomic<int>& stop_signal) {
-  Log("running: spool " + config_.spool.string() +
-      (panel_on_ ? ", panel " + config_.modbus_address + ":" + std::to_string(panel_.port()) : ""));
+  log::Info("running: spool " + config_.spool.string() +
+            (panel_on_ ? ", panel " + config_.modbus_address + ":" + std::to_string(panel_.port()) : ""));
   while (stop_signal.load() == 0) {
     Tick();
     std::this_thread::sleep_for(std::chrono::milliseconds(config_.poll_ms));
@@ -216,12 +314,14 @@ int Daemon::Run(const std::atomic<int>& stop_signal) {
   Stop(cause);
   while (job_ && !worker_done_.load()) {
     Publish();  // the panel shows "stopping" while the worker winds down
+    link_->LoopAlive();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   ReapJob(true);
-  if (rig_ && rig_->connected()) (void)LampsOff(rig_.get());
+  link_->RequestLampsOff();
+  if (!link_->Drain(std::chrono::milliseconds(3000))) log::Warn("lamps-off at exit not confirmed");
   Note("daemon_stopped", {{"cause", cause}});
-  Log("stopped (" + cause + ")");
+  log::Info("stopped (" + cause + ")");
   panel_.Stop();
   return 0;
 }

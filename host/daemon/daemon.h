@@ -1,10 +1,11 @@
 // The daemon's event loop (ARCHITECTURE.md "The daemon's threads"): one thread owns the
 // state (spool, counters, panel snapshot) and wakes every poll_ms to take panel requests,
-// publish the panel, watch the controller link and start the next job.  A job runs on one
+// publish the panel, read the controller's state and start the next job.  A job runs on one
 // worker thread (the bounded pool is one job at a time; the estimator fans out inside it), so
-// the loop keeps publishing while frames are captured and the estimator runs.  The rig
-// client's own supervisor thread heartbeats the controller, and its reader thread is never
-// blocked: events are polled.  The Modbus server has its own thread and reads a snapshot.
+// the loop keeps publishing while frames are captured and the estimator runs.  Everything
+// that can block on the controller (connecting, status, events, lamps off) runs on the
+// RigLink's thread (rig_link.h): the loop never waits for a device or the disk beyond a
+// directory scan.  The Modbus server has its own thread and reads a snapshot.
 #pragma once
 
 #include <atomic>
@@ -15,7 +16,9 @@
 #include <thread>
 
 #include "daemon/config.h"
+#include "daemon/dose_ledger.h"
 #include "daemon/job_runner.h"
+#include "daemon/rig_link.h"
 #include "daemon/journal.h"
 #include "daemon/spool.h"
 #include "io/modbus_panel.h"
@@ -30,9 +33,10 @@ class Daemon {
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
 
-  // Spool, journal, panel, controller link (retried later when absent), then recovery of
-  // jobs left in running/ by a daemon that died: lamps off first, then each is failed
-  // "interrupted" (never re-run: it may already have exposed the painting).
+  // Spool, journal, dose ledger, panel, controller link (its own thread, retrying), then
+  // recovery after a daemon that died: open dose records closed (charged up to now), lamps
+  // off, and each job left in running/ moved to interrupted/ with the frames it has (never
+  // re-run by itself: it may already have exposed the painting; `impasto booth resume`).
   Status Start();
   // The loop, until `stop` is set (SIGTERM/SIGINT): then lamps off, the running job failed
   // "stopped", everything closed.  Returns the process exit code (0).
@@ -40,8 +44,11 @@ class Daemon {
 
  private:
   void Tick();
-  void EnsureRig();
+  void TakeRequests();
   void StartNextJob();
+  // Whether a job may be claimed now; sets fault_reason_ when the booth is in fault.
+  bool ReadyForJob();
+  void RecordOutcome(const JobOutcome& out);
   void ReapJob(bool wait);
   void Stop(const std::string& cause);
   void Publish();
@@ -50,11 +57,10 @@ class Daemon {
   DaemonConfig config_;
   std::optional<Spool> spool_;
   Journal journal_;
+  DoseLedger ledger_;
   io::ModbusPanel panel_;
   bool panel_on_ = false;
-  std::shared_ptr<rig::RigClient> rig_;
-  std::chrono::steady_clock::time_point next_connect_{};
-  bool link_reported_down_ = false;
+  std::unique_ptr<RigLink> link_;
 
   // The running job (owned by the loop; the worker only touches progress_ and outcome_).
   std::thread worker_;
@@ -65,8 +71,15 @@ class Daemon {
   std::string cancel_cause_;
 
   bool paused_ = false;  // true: jobs wait for start_request
-  uint32_t completed_ = 0, failed_ = 0;
+  uint32_t completed_ = 0, failed_ = 0, interrupted_ = 0;
   uint16_t last_error_ = 0;
+  // Fault: the booth takes no job until an operator clears it (spool/requests/clear_fault,
+  // `impasto booth clear`).  Set by a latched controller or by the same failure cause on
+  // fault_latch_after consecutive jobs.
+  std::string fault_reason_;
+  bool fault_latched_ = false;  // the daemon's own latch (the controller's is read live)
+  std::string last_cause_;
+  int same_cause_count_ = 0;
 };
 
 }  // namespace impasto::daemon

@@ -1,5 +1,6 @@
-// RunJob: the capture half (lamps, camera, frame checks) and the job's bookkeeping; the
-// processing half is job_process.cpp.
+// RunJob: pre-flight, the capture half (dark frame, lamps, camera, frame checks, frames saved
+// as they arrive, dose recorded as it happens) and the job's bookkeeping; the processing
+// half is job_process.cpp.
 #include "daemon/job_runner.h"
 
 #include <chrono>
@@ -9,8 +10,11 @@
 
 #include "common/elapsed.h"
 #include "daemon/frame_check.h"
+#include "daemon/frame_store.h"
 #include "daemon/job_steps.h"
+#include "imaging/image_io.h"
 #include "protocol/messages.h"
+#include "protocol/names.h"
 
 namespace impasto::daemon {
 namespace {
@@ -46,57 +50,43 @@ Error RigError(const JobContext& ctx, Error e, const std::string& what) {
 
 class Capture {
  public:
-  Capture(const JobContext& ctx, capture::Camera* camera, FrameLimits limits)
-      : ctx_(ctx), camera_(camera), limits_(limits) {}
+  Capture(const JobContext& ctx, capture::Camera* camera, FrameLimits limits, const JobSpec& spec,
+          std::string calibration_version)
+      : ctx_(ctx), camera_(camera), limits_(limits), spec_(spec),
+        calibration_version_(std::move(calibration_version)),
+        job_dir_(ctx.config->output / spec.name) {}
 
+  // One lamp's frame, retaken (up to frame_retries times) when a controller event (an MCU
+  // reset, a shutdown, a lost link) or the controller's own dose counter shows that the
+  // lamp was not lit for the whole exposure; never filed with a frame taken in the dark.
   Status Lamp(const calib::BundleLamp& lamp, int rig_lamp, int index) {
-    IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
-    const LampTiming timing = TimingFor(*ctx_.config, lamp.name);
-    auto before = ctx_.rig->GetDose(rig_lamp);
-    LampExposure e;
-    e.lamp = lamp.name;
-    e.rig_lamp = rig_lamp;
-    e.illuminance_lux = lamp.illuminance_lux;
-    out_.exposures.push_back(e);
-    const auto t_request = Clock::now();
-    if (Status s = ctx_.rig->SetLamp(rig_lamp, true); !s.ok()) {
-      // Refused (a NAK on a live link): the lamp never lit.  Otherwise the command may have
-      // reached the controller: the time counts as lit.
-      if (ctx_.rig->connected() && s.error().code == ErrorCode::kDevice) out_.exposures.pop_back();
-      else lit_since_ = t_request;
-      return RigError(ctx_, s.error(), "switching lamp " + lamp.name + " on");
+    for (int attempt = 0;; ++attempt) {
+      const uint64_t before = ctx_.link ? ctx_.link->disturbances() : 0;
+      std::string invalid;
+      Result<imaging::ImageU16> frame = LampOnce(lamp, rig_lamp, index, &invalid);
+      if (ctx_.link && ctx_.link->disturbances() != before) {
+        invalid = "a controller event (reset, shutdown or lost link) during the exposure";
+      }
+      if (invalid.empty()) {
+        if (!frame.ok()) return frame.error();
+        return Accept(lamp, rig_lamp, index, std::move(frame).value());
+      }
+      const std::string what = FrameName(index, lamp.name);
+      (void)ctx_.journal->Append("frame_invalidated", {{"job", spec_.name}, {"frame", what},
+                                                       {"cause", invalid}, {"attempt", attempt + 1}});
+      if (attempt >= ctx_.config->frame_retries) {
+        return MakeError(ErrorCode::kDevice, what + ": invalidated by " + invalid + ", " +
+                         std::to_string(attempt + 1) + " time(s); not retaken further", ctx_.config->rig);
+      }
+      IMPASTO_RETURN_IF_ERROR(Rearm(what));
     }
-    lit_since_ = Clock::now();
-    ctx_.progress->current_lamp = rig_lamp;
-    (void)ctx_.journal->Append("lamp_on", {{"lamp", lamp.name}, {"rig_lamp", rig_lamp}});
-    IMPASTO_RETURN_IF_ERROR(Wait(ctx_, timing.settle_ms));
-    const auto t_frame = Clock::now();
-    const std::string what = "frame " + std::to_string(index + 1) + " (lamp " + lamp.name + ")";
-    auto frame = camera_->CaptureFrame(ctx_.config->frame_timeout_ms);
-    if (!frame.ok()) {
-      Error err = frame.error();
-      err.message = what + ": " + err.message;
-      return err;
-    }
-    IMPASTO_RETURN_IF_ERROR(Wait(ctx_, timing.exposure_ms - MsSince(t_frame)));
-    if (Status s = ctx_.rig->SetLamp(rig_lamp, false); !s.ok()) {
-      return RigError(ctx_, s.error(), "switching lamp " + lamp.name + " off");
-    }
-    out_.exposures.back().on_ms = MsSince(*lit_since_);
-    lit_since_.reset();
-    ctx_.progress->current_lamp = -1;
-    auto after = ctx_.rig->GetDose(rig_lamp);
-    if (before.ok() && after.ok() && after->dose_ms >= before->dose_ms) {
-      out_.exposures.back().controller_on_ms = static_cast<double>(after->dose_ms - before->dose_ms);
-    }
-    IMPASTO_RETURN_IF_ERROR(Check(*frame, false, what, lamp.name));
-    out_.frames.push_back({lamp.name, rig_lamp, std::move(frame).value()});
-    return OkStatus();
   }
 
-  Status Dark(int index) {
+  // The dark frame: first, before any lamp, so it also proves the camera answers (pre-flight)
+  // and is never taken under a lamp a failed switch-off left lit.
+  Status Dark() {
     IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
-    const std::string what = "frame " + std::to_string(index + 1) + " (dark)";
+    const std::string what = "dark frame";
     // The dark frame is only dark if the controller agrees that nothing is lit.
     auto status = ctx_.rig->GetStatus();
     if (!status.ok()) return RigError(ctx_, status.error(), "reading the controller before the dark frame");
@@ -108,7 +98,7 @@ class Capture {
     auto frame = camera_->CaptureFrame(ctx_.config->frame_timeout_ms);
     if (!frame.ok()) {
       Error err = frame.error();
-      err.message = what + ": " + err.message;
+      err.message = what + ": " + err.message + " (the camera does not answer: no lamp was lit)";
       return err;
     }
     IMPASTO_RETURN_IF_ERROR(Check(*frame, true, what, ""));
@@ -116,9 +106,20 @@ class Capture {
     return OkStatus();
   }
 
-  // After a failure: lamps off, and the lit lamp's time counted up to now.
+  // A resumed job's frame from disk, as if just captured.
+  Status Reuse(const SavedFrame& saved, int rig_lamp) {
+    auto img = imaging::ReadImageU16(saved.image_path);
+    if (!img.ok()) return img.error();
+    const std::string what = FrameName(saved.index, saved.lamp) + " (saved)";
+    IMPASTO_RETURN_IF_ERROR(Check(*img, false, what, saved.lamp));
+    out_.frames.push_back({saved.lamp, rig_lamp, std::move(img).value()});
+    out_.reused.push_back(saved.lamp);
+    return OkStatus();
+  }
+
+  // After a failure: lamps off, and the lit lamp's time charged up to now.
   void Abandon() {
-    if (lit_since_ && !out_.exposures.empty()) out_.exposures.back().on_ms = MsSince(*lit_since_);
+    if (lit_since_) CloseExposure(MsSince(*lit_since_), std::nullopt);
     lit_since_.reset();
     (void)LampsOff(ctx_.rig);
     ctx_.progress->current_lamp = -1;
@@ -127,6 +128,122 @@ class Capture {
   CaptureResult& result() { return out_; }
 
  private:
+  static std::string FrameName(int index, const std::string& lamp) {
+    return "frame " + std::to_string(index + 1) + " (lamp " + lamp + ")";
+  }
+
+  // On, settle, frame, hold, off.  `*invalid` says why the frame cannot be trusted although
+  // nothing failed (the controller counted less light than the host asked for).
+  Result<imaging::ImageU16> LampOnce(const calib::BundleLamp& lamp, int rig_lamp, int index,
+                                     std::string* invalid) {
+    IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
+    const LampTiming timing = TimingFor(*ctx_.config, lamp.name);
+    auto before = ctx_.rig->GetDose(rig_lamp);
+    LampExposure e;
+    e.lamp = lamp.name;
+    e.rig_lamp = rig_lamp;
+    e.illuminance_lux = lamp.illuminance_lux;
+    // The ledger's "on" record goes down before the lamp is lit: a crash from here on
+    // over-counts this exposure, never under-counts it.
+    if (ctx_.ledger) {
+      auto id = ctx_.ledger->BeginExposure({spec_.name, spec_.artwork, calibration_version_,
+                                            lamp.name, rig_lamp, lamp.illuminance_lux});
+      if (!id.ok()) return id.error();
+      ledger_id_ = *id;
+    }
+    out_.exposures.push_back(e);
+    const auto t_request = Clock::now();
+    if (Status s = ctx_.rig->SetLamp(rig_lamp, true); !s.ok()) {
+      // Refused (a NAK on a live link): the lamp never lit.  Otherwise the command may have
+      // reached the controller: the time counts as lit.
+      if (ctx_.rig->connected() && s.error().code == ErrorCode::kDevice) {
+        CloseExposure(0.0, 0.0);
+        out_.exposures.pop_back();
+      } else {
+        lit_since_ = t_request;
+      }
+      return RigError(ctx_, s.error(), "switching lamp " + lamp.name + " on");
+    }
+    lit_since_ = Clock::now();
+    ctx_.progress->current_lamp = rig_lamp;
+    (void)ctx_.journal->Append("lamp_on", {{"lamp", lamp.name}, {"rig_lamp", rig_lamp}});
+    IMPASTO_RETURN_IF_ERROR(Wait(ctx_, timing.settle_ms));
+    const auto t_frame = Clock::now();
+    const std::string what = FrameName(index, lamp.name);
+    auto frame = camera_->CaptureFrame(ctx_.config->frame_timeout_ms);
+    if (!frame.ok()) {
+      // A controller that vanished is the cause to report, not the frame it took with it.
+      IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
+      Error err = frame.error();
+      err.message = what + ": " + err.message;
+      return err;
+    }
+    IMPASTO_RETURN_IF_ERROR(Wait(ctx_, timing.exposure_ms - MsSince(t_frame)));
+    if (Status s = ctx_.rig->SetLamp(rig_lamp, false); !s.ok()) {
+      return RigError(ctx_, s.error(), "switching lamp " + lamp.name + " off");
+    }
+    const double on_ms = MsSince(*lit_since_);
+    lit_since_.reset();
+    ctx_.progress->current_lamp = -1;
+    out_.exposures.back().on_ms = on_ms;
+    auto after = ctx_.rig->GetDose(rig_lamp);
+    std::optional<double> controller_ms;
+    if (before.ok() && after.ok() && after->dose_ms >= before->dose_ms) {
+      controller_ms = static_cast<double>(after->dose_ms - before->dose_ms);
+      out_.exposures.back().controller_on_ms = controller_ms;
+    }
+    CloseExposure(on_ms, controller_ms);
+    // The controller's own count of the light against the host's: a lamp that went dark
+    // during the exposure (an MCU reset, a power cut to the lamps) shows here even when its
+    // event was lost.  Slack: both sides time stamp at their command, a round trip apart.
+    const double wanted_ms = timing.settle_ms + timing.exposure_ms;
+    if (controller_ms && *controller_ms + 30.0 < 0.9 * wanted_ms) {
+      *invalid = "the controller counted " + std::to_string(static_cast<int>(*controller_ms)) +
+                 " ms of light where " + std::to_string(static_cast<int>(wanted_ms)) + " ms were asked";
+    }
+    frame_meta_ = {{"t_on", UtcNow()}, {"on_ms", on_ms},
+                   {"controller_on_ms", controller_ms ? nlohmann::json(*controller_ms) : nlohmann::json()},
+                   {"settle_ms", timing.settle_ms}, {"exposure_ms", timing.exposure_ms},
+                   {"calibration_version", calibration_version_}};
+    return frame;
+  }
+
+  // Checks a good frame, keeps it and writes it to the job's folder at once.
+  Status Accept(const calib::BundleLamp& lamp, int rig_lamp, int index, imaging::ImageU16 frame) {
+    const std::string what = FrameName(index, lamp.name);
+    IMPASTO_RETURN_IF_ERROR(Check(frame, false, what, lamp.name));
+    nlohmann::json meta = frame_meta_;
+    meta["stats"] = out_.frame_log.back();
+    IMPASTO_RETURN_IF_ERROR(SaveFrame(job_dir_, lamp.name, rig_lamp, index, frame, meta));
+    (void)ctx_.journal->Append("frame_saved", {{"job", spec_.name}, {"frame", what},
+                                               {"dir", FramesDir(job_dir_).string()}});
+    out_.frames.push_back({lamp.name, rig_lamp, std::move(frame)});
+    ctx_.progress->lamps_done++;
+    return OkStatus();
+  }
+
+  // After an invalidated step: a latched controller cannot be cleared by the daemon (a
+  // person must look); otherwise re-arm and retake.
+  Status Rearm(const std::string& what) {
+    auto st = ctx_.rig->GetStatus();
+    if (!st.ok()) return RigError(ctx_, st.error(), "reading the controller after " + what);
+    if (st->state == IMPASTO_STATE_SHUTDOWN) {
+      return MakeError(ErrorCode::kDevice,
+                       what + ": the controller shut down during it (" +
+                           std::string(impasto_shutdown_reason_name(st->shutdown_reason)) + ")",
+                       ctx_.config->rig);
+    }
+    if (auto hb = ctx_.rig->Heartbeat(); !hb.ok()) return RigError(ctx_, hb.error(), "re-arming the controller");
+    return OkStatus();
+  }
+
+  void CloseExposure(double on_ms, std::optional<double> controller_ms) {
+    if (!ctx_.ledger || ledger_id_ == 0) return;
+    const Status s = ctx_.ledger->EndExposure(ledger_id_, on_ms, controller_ms);
+    if (!s.ok()) (void)ctx_.journal->Append("dose_error", {{"error", ErrorJson(s.error())}});
+    ledger_id_ = 0;
+  }
+
   Status Check(const imaging::ImageU16& frame, bool dark, const std::string& what,
                const std::string& lamp) {
     if (limits_.width_px == 0) limits_.width_px = frame.width(), limits_.height_px = frame.height();
@@ -141,8 +258,13 @@ class Capture {
   const JobContext& ctx_;
   capture::Camera* camera_;
   FrameLimits limits_;
+  const JobSpec& spec_;
+  std::string calibration_version_;
+  std::filesystem::path job_dir_;
   CaptureResult out_;
   std::optional<Clock::time_point> lit_since_;
+  uint64_t ledger_id_ = 0;
+  nlohmann::json frame_meta_;
 };
 
 FrameLimits LimitsFrom(const DaemonConfig& c, const calib::Bundle& b) {
@@ -157,15 +279,61 @@ FrameLimits LimitsFrom(const DaemonConfig& c, const calib::Bundle& b) {
   return l;
 }
 
-Result<JobSpec> ReadJob(const ClaimedJob& job) {
-  std::ifstream in(job.path, std::ios::binary);
-  if (!in) return MakeError(ErrorCode::kNotFound, "cannot read the job file", job.path.string());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ParseJob(ss.str(), job.file);
+// Bytes a job will write: each frame as an uncompressed 16-bit RGB TIFF (the zip-compressed
+// files are smaller: this bounds them), the archive at about 40 B per pixel (normals, three
+// coefficients, varnish, confidence and flags in 32-bit float, before compression) and an
+// 8-bit preview.
+uint64_t BytesNeeded(int width, int height, size_t frames, bool preview) {
+  const uint64_t px = static_cast<uint64_t>(width) * static_cast<uint64_t>(height);
+  return px * 6 * frames + px * 40 + (preview ? px * 3 : 0);
 }
 
-Status CaptureAll(const JobContext& ctx, const calib::Bundle& bundle,
+// Everything that can be checked before light reaches the painting (pre-flight): free space
+// for every output, the artwork's dose budget, the controller armed and not latched.  The
+// camera is proven by the dark frame, taken next, still before any lamp.
+Status Preflight(const JobContext& ctx, const JobSpec& spec, const calib::Bundle& bundle,
+                 const std::vector<int>& lamp_index, size_t frames_to_take) {
+  int w = 0, h = 0;
+  if (!bundle.white.empty()) w = bundle.white.front().width(), h = bundle.white.front().height();
+  else if (bundle.dark) w = bundle.dark->width(), h = bundle.dark->height();
+  std::error_code ec;
+  const std::filesystem::space_info space = std::filesystem::space(ctx.config->output, ec);
+  if (ec) return MakeError(ErrorCode::kIo, "cannot read the free space: " + ec.message(), ctx.config->output.string());
+  const uint64_t need = BytesNeeded(w, h, frames_to_take + 1, spec.preview) +
+                        static_cast<uint64_t>(ctx.config->min_free_mb * 1024.0 * 1024.0);
+  if (space.available < need) {
+    return MakeError(ErrorCode::kIo,
+                     "not enough free space for the job's outputs: " +
+                         std::to_string(space.available / (1024 * 1024)) + " MB free, " +
+                         std::to_string(need / (1024 * 1024)) + " MB needed (frames, archive, preview and the " +
+                         std::to_string(static_cast<int>(ctx.config->min_free_mb)) + " MB margin); no lamp was lit",
+                     ctx.config->output.string());
+  }
+  // The artwork's budget: what this job would add at most (every lamp for its settle and
+  // exposure, at the bundle's illuminance) on top of what the ledger already holds.
+  double planned_lux_s = 0.0;
+  for (size_t i = 0; i < lamp_index.size(); ++i) {
+    const calib::BundleLamp& lamp = bundle.lamps[static_cast<size_t>(lamp_index[i])];
+    if (!lamp.illuminance_lux) continue;
+    const LampTiming t = TimingFor(*ctx.config, lamp.name);
+    planned_lux_s += *lamp.illuminance_lux * (t.settle_ms + t.exposure_ms) / 1000.0;
+  }
+  if (ctx.ledger) {
+    IMPASTO_RETURN_IF_ERROR(ctx.ledger->CheckBudget(spec.artwork, planned_lux_s,
+                                                    ctx.config->BudgetLuxH(spec.artwork)));
+  }
+  auto st = ctx.rig->GetStatus();
+  if (!st.ok()) return RigError(ctx, st.error(), "reading the controller before the job");
+  if (st->state == IMPASTO_STATE_SHUTDOWN) {
+    return MakeError(ErrorCode::kDevice,
+                     std::string("lamp controller is shut down: ") +
+                         impasto_shutdown_reason_name(st->shutdown_reason) + "; no lamp was lit",
+                     ctx.config->rig);
+  }
+  return OkStatus();
+}
+
+Status CaptureAll(const JobContext& ctx, const JobSpec& spec, const calib::Bundle& bundle,
                   const std::vector<int>& lamp_index, CaptureResult* out) {
   // Identity again at the start of every job: the controller may have been reflashed or
   // reset since the daemon connected, and a schema mismatch means the wire meanings differ.
@@ -175,9 +343,8 @@ Status CaptureAll(const JobContext& ctx, const calib::Bundle& bundle,
     return MakeError(ErrorCode::kProtocol, "controller schema/protocol differs from this build's",
                      ctx.config->rig);
   }
-  // Arm it: after a reconnect or an MCU reset the controller refuses to light a lamp until
-  // it has seen a heartbeat (firmware/README.md), and the supervisor's next one may be a
-  // period away.
+  // Arm it: after a reconnect, an MCU reset or a new session the controller refuses to light
+  // a lamp until it has seen a heartbeat (firmware/README.md).
   if (auto hb = ctx.rig->Heartbeat(); !hb.ok()) return RigError(ctx, hb.error(), "arming the lamp controller");
   for (int k : lamp_index) {
     if (k >= id->lamp_count) {
@@ -187,15 +354,32 @@ Status CaptureAll(const JobContext& ctx, const calib::Bundle& bundle,
                        ctx.config->rig);
     }
   }
+  // A resumed job keeps the frames it already has (same lamp at the same position).
+  std::vector<std::optional<SavedFrame>> saved(lamp_index.size());
+  if (spec.resume) {
+    IMPASTO_ASSIGN_OR_RETURN(auto frames, ListSavedFrames(ctx.config->output / spec.name));
+    for (SavedFrame& f : frames) {
+      if (f.index < 0 || static_cast<size_t>(f.index) >= lamp_index.size()) continue;
+      if (bundle.lamps[static_cast<size_t>(lamp_index[static_cast<size_t>(f.index)])].name != f.lamp) continue;
+      if (f.meta.value("calibration_version", bundle.version_id) != bundle.version_id) continue;
+      saved[static_cast<size_t>(f.index)] = std::move(f);
+    }
+  }
+  size_t to_take = 0;
+  for (const auto& f : saved) to_take += f ? 0 : 1;
+  ctx.progress->lamps_total = static_cast<int>(lamp_index.size());
+  ctx.progress->lamps_done = static_cast<int>(lamp_index.size() - to_take);
+  IMPASTO_RETURN_IF_ERROR(Preflight(ctx, spec, bundle, lamp_index, to_take));
   IMPASTO_ASSIGN_OR_RETURN(auto camera, MakeCamera(ctx.config->camera));
   IMPASTO_RETURN_IF_ERROR(camera->Open());
-  Capture cap(ctx, camera.get(), LimitsFrom(*ctx.config, bundle));
+  Capture cap(ctx, camera.get(), LimitsFrom(*ctx.config, bundle), spec, bundle.version_id);
   const auto t0 = Clock::now();
-  Status s = OkStatus();
+  Status s = cap.Dark();
   for (size_t i = 0; i < lamp_index.size() && s.ok(); ++i) {
-    s = cap.Lamp(bundle.lamps[static_cast<size_t>(lamp_index[i])], lamp_index[i], static_cast<int>(i));
+    const int k = lamp_index[i];
+    if (saved[i]) s = cap.Reuse(*saved[i], k);
+    else s = cap.Lamp(bundle.lamps[static_cast<size_t>(k)], k, static_cast<int>(i));
   }
-  if (s.ok()) s = cap.Dark(static_cast<int>(lamp_index.size()));
   if (!s.ok()) cap.Abandon();
   camera->Close();
   *out = std::move(cap.result());
@@ -205,6 +389,14 @@ Status CaptureAll(const JobContext& ctx, const calib::Bundle& bundle,
 
 }  // namespace
 
+Result<JobSpec> ReadJobFile(const std::filesystem::path& path, const std::string& where) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return MakeError(ErrorCode::kNotFound, "cannot read the job file", path.string());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseJob(ss.str(), where);
+}
+
 Result<std::unique_ptr<capture::Camera>> MakeCamera(const std::string& spec) {
   IMPASTO_RETURN_IF_ERROR(ValidateCameraSpec(spec, "camera"));
   const auto colon = spec.find(':');
@@ -212,19 +404,6 @@ Result<std::unique_ptr<capture::Camera>> MakeCamera(const std::string& spec) {
   if (kind == "sim") return capture::MakeSimCamera(arg);
   if (kind == "v4l2") return capture::MakeV4l2Camera(arg);
   return capture::MakeLibcameraCamera(arg);
-}
-
-Status LampsOff(rig::RigClient* rig) {
-  Status first = rig->Abort();
-  auto st = rig->GetStatus();
-  if (!st.ok()) return first.ok() ? Status(st.error()) : first;
-  for (int k = 0; k < 16; ++k) {
-    if ((st->lamp_mask >> k) & 1u) {
-      Status s = rig->SetLamp(k, false);
-      if (first.ok() && !s.ok()) first = s;
-    }
-  }
-  return first;
 }
 
 JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
@@ -239,9 +418,11 @@ JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
     out.result["total_ms"] = MsSince(t0);
     return out;
   };
-  auto spec = ReadJob(job);
+  auto spec = ReadJobFile(job.path, job.file);
   if (!spec.ok()) return fail(spec.error(), nullptr);
   out.result["name"] = spec->name;
+  out.result["artwork"] = spec->artwork;
+  if (spec->resume) out.result["resumed"] = true;
   auto bundle = calib::LoadBundle(ctx.config->calibration);
   if (!bundle.ok()) return fail(bundle.error(), nullptr);
   out.result["calibration_version"] = bundle->version_id;
@@ -265,13 +446,9 @@ JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
   ctx.progress->phase = JobPhase::kCapturing;
   (void)ctx.journal->Append("capturing", {{"job", spec->name}, {"lamps", lamp_index.size()}});
   CaptureResult cap;
-  Status s = CaptureAll(ctx, *bundle, lamp_index, &cap);
-  // The light dose is recorded whether or not the job succeeds: the painting saw the light.
-  if (!cap.exposures.empty()) {
-    const Status d = AppendDose(ctx.config->output / "dose.jsonl", spec->name, bundle->version_id,
-                                cap.exposures);
-    if (!d.ok() && s.ok()) s = d;
-  }
+  Status s = CaptureAll(ctx, *spec, *bundle, lamp_index, &cap);
+  // The light dose went to the ledger as it happened (an "on" record before each lamp lit);
+  // the result repeats this job's share.
   nlohmann::json dose = nlohmann::json::array();
   for (const LampExposure& e : cap.exposures) {
     const auto lux_s = LuxSeconds(e);
@@ -279,14 +456,17 @@ JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
                     {"lux_s", lux_s ? nlohmann::json(*lux_s) : nlohmann::json()}});
   }
   out.result["dose"] = dose;
+  if (!cap.reused.empty()) out.result["frames_reused"] = cap.reused;
   out.result["capture_ms"] = cap.capture_ms;
   if (!s.ok()) return fail(s.error(), &cap);
   out.result["frames"] = cap.frame_log;
   ctx.progress->phase = JobPhase::kProcessing;
   (void)ctx.journal->Append("processing", {{"job", spec->name}});
+  const auto t_last_frame = Clock::now();
   s = ProcessCapture(ctx, *spec, *bundle, std::move(cap), &out.result);
   if (!s.ok()) return fail(s.error(), nullptr);
   out.ok = true;
+  out.result["last_frame_to_archive_ms"] = MsSince(t_last_frame);
   out.result["total_ms"] = MsSince(t0);
   return out;
 }

@@ -18,6 +18,7 @@
 #include "daemon/config.h"
 #include "daemon/dose_ledger.h"
 #include "daemon/journal.h"
+#include "daemon/rig_link.h"
 #include "daemon/spool.h"
 #include "imaging/image.h"
 #include "rig/rig_client.h"
@@ -31,6 +32,8 @@ struct JobProgress {
   std::atomic<JobPhase> phase{JobPhase::kQueued};
   std::atomic<int> current_lamp{-1};  // rig lamp index lit now, -1 when all are off
   std::atomic<bool> cancel{false};    // set by the loop: stop request or SIGTERM/SIGINT
+  std::atomic<int> lamps_done{0};     // frames accepted (or reused on resume) so far
+  std::atomic<int> lamps_total{0};
 };
 
 struct JobOutcome {
@@ -42,10 +45,6 @@ struct JobOutcome {
 // Builds the configured camera ("sim:DIR", "v4l2:/dev/videoN", "libcamera:ID").
 Result<std::unique_ptr<capture::Camera>> MakeCamera(const std::string& spec);
 
-// Switches every lamp off: Abort (the firmware clears its sequence and manual mask), then
-// SetLamp(off) for any lamp the status still shows lit.  Returns the first failure; callers
-// that are already failing keep their own error.
-Status LampsOff(rig::RigClient* rig);
 
 struct CapturedFrame {
   std::string lamp;     // bundle lamp name ("" for the dark frame)
@@ -59,7 +58,12 @@ struct JobContext {
   rig::RigClient* rig = nullptr;
   Journal* journal = nullptr;
   JobProgress* progress = nullptr;
+  RigLink* link = nullptr;     // disturbances(): controller events during a step
+  DoseLedger* ledger = nullptr;
 };
+
+// Reads and parses a job file; errors name `where` (the job file's name).
+Result<JobSpec> ReadJobFile(const std::filesystem::path& path, const std::string& where);
 
 // An Error as the result files and the journal record it: {"code", "message", "where"}.
 nlohmann::json ErrorJson(const Error& e);

@@ -19,6 +19,7 @@ struct CaptureResult {
   std::vector<CapturedFrame> frames;  // lamp frames, in the job's lamp order
   std::optional<imaging::ImageU16> dark;
   std::vector<LampExposure> exposures;
+  std::vector<std::string> reused;  // lamps whose frame a resumed job took from disk
   nlohmann::json frame_log = nlohmann::json::array();  // per frame: lamp, mean, clipped
   double capture_ms = 0.0;
 };

@@ -2,7 +2,9 @@
 // (claimed, capturing, frame, processing, done, failed, interrupted, started, stopped).  Each
 // line is written with one write(2) on an O_APPEND descriptor and fsync'd before Append
 // returns, so after a power cut the file holds every change that was acknowledged and at most
-// one torn last line (ReadJournal reports it rather than failing).
+// one torn last line (ReadJournal reports it rather than failing).  Open repairs such a tail
+// before appending: otherwise the next line would be glued to the torn one and the file would
+// no longer read (measured).
 #pragma once
 
 #include <filesystem>
@@ -26,13 +28,19 @@ class Journal {
   Journal(const Journal&) = delete;
   Journal& operator=(const Journal&) = delete;
 
-  // Opens (creating) the file for appending.
+  // Opens (creating, and fsyncing its directory when new) the file for appending.  A file
+  // that does not end in '\n' has a torn last line (a crash mid-write; never acknowledged):
+  // it is truncated to the end of its last whole line (ftruncate + fsync) and the line
+  // {"event": "journal_repaired", "bytes_dropped": N} is appended.
   Status Open(const std::filesystem::path& path);
   // Adds "t" (UTC) and "event" to `fields` and appends the line durably.  Thread-safe.
   Status Append(const std::string& event, nlohmann::json fields = nlohmann::json::object());
   const std::filesystem::path& path() const { return path_; }
 
  private:
+  Status AppendLocked(const std::string& event, nlohmann::json fields);  // mu_ held
+  void CloseLocked();
+
   std::mutex mu_;
   int fd_ = -1;
   std::filesystem::path path_;

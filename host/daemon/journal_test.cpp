@@ -68,6 +68,68 @@ TEST_F(JournalTest, ReopeningAppendsAndATornLastLineIsReportedNotFatal) {
   EXPECT_TRUE(c->torn_tail);
 }
 
+// Measured bug: after a crash mid-write the next daemon appended straight after the torn
+// bytes, gluing its first line to them, and from then on ReadJournal rejected the file.
+TEST_F(JournalTest, OpenRepairsATornTailSoLaterLinesStayReadable) {
+  const fs::path p = dir_ / "j.jsonl";
+  std::ofstream(p) << "{\"event\": \"claimed\"}\n{\"event\": \"done\"}\n{\"event\": \"fail";
+  const size_t whole = std::string("{\"event\": \"claimed\"}\n{\"event\": \"done\"}\n").size();
+  const auto torn = static_cast<long long>(fs::file_size(p) - whole);  // 15: {"event": "fail
+  {
+    Journal j;
+    ASSERT_TRUE(j.Open(p).ok());
+    std::ifstream in(p, std::ios::binary);
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    EXPECT_EQ(text.substr(0, whole), "{\"event\": \"claimed\"}\n{\"event\": \"done\"}\n");
+    EXPECT_EQ(text.find("fail"), std::string::npos);  // the torn bytes are gone, not kept
+    EXPECT_EQ(text.back(), '\n');
+    ASSERT_TRUE(j.Append("daemon_started").ok());
+  }
+  auto c = ReadJournal(p);
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_FALSE(c->torn_tail);
+  ASSERT_EQ(c->entries.size(), 4u);
+  EXPECT_EQ(c->entries[0]["event"], "claimed");
+  EXPECT_EQ(c->entries[1]["event"], "done");
+  EXPECT_EQ(c->entries[2]["event"], "journal_repaired");
+  EXPECT_EQ(c->entries[2]["bytes_dropped"], torn);
+  EXPECT_EQ(c->entries[3]["event"], "daemon_started");
+
+  // A clean file is left alone: reopening adds no second repair record.
+  {
+    Journal j;
+    ASSERT_TRUE(j.Open(p).ok());
+  }
+  EXPECT_EQ(ReadJournal(p)->entries.size(), 4u);
+}
+
+TEST_F(JournalTest, AFileOfOnlyATornLineIsCutToNothingAndRecorded) {
+  const fs::path p = dir_ / "j.jsonl";
+  std::ofstream(p) << "{\"eve";
+  Journal j;
+  ASSERT_TRUE(j.Open(p).ok());
+  ASSERT_TRUE(j.Append("daemon_started").ok());
+  auto c = ReadJournal(p);
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  ASSERT_EQ(c->entries.size(), 2u);
+  EXPECT_EQ(c->entries[0]["event"], "journal_repaired");
+  EXPECT_EQ(c->entries[0]["bytes_dropped"], 5);
+  EXPECT_EQ(c->entries[1]["event"], "daemon_started");
+}
+
+TEST_F(JournalTest, ANewOrEmptyJournalGetsNoRepairRecord) {
+  Journal j;
+  ASSERT_TRUE(j.Open(dir_ / "new.jsonl").ok());
+  ASSERT_TRUE(j.Open(dir_ / "new.jsonl").ok());  // reopening the empty file
+  ASSERT_TRUE(j.Append("daemon_started").ok());
+  auto c = ReadJournal(dir_ / "new.jsonl");
+  ASSERT_TRUE(c.ok());
+  ASSERT_EQ(c->entries.size(), 1u);
+  EXPECT_EQ(c->entries[0]["event"], "daemon_started");
+  EXPECT_FALSE(j.Open(dir_ / "missing-dir" / "j.jsonl").ok());
+  EXPECT_FALSE(j.Append("x").ok());  // a failed Open leaves it closed, not on the old file
+}
+
 TEST_F(JournalTest, MalformedInnerLineIsAnErrorNamingTheLine) {
   std::ofstream(dir_ / "j.jsonl") << "{\"event\": \"a\"}\ngarbage\n{\"event\": \"b\"}\n";
   auto c = ReadJournal(dir_ / "j.jsonl");

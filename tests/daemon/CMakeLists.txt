@@ -2,9 +2,9 @@
 # the simulated camera and its Modbus panel on loopback, read with libmodbus's client.
 if(TARGET impasto AND TARGET impasto-fw-sim AND TARGET impastod AND IMPASTO_WITH_MODBUS)
   impasto_test(impasto_daemon_integration_test
-    SOURCES daemon_fixture.cpp daemon_integration_test.cpp
+    SOURCES daemon_fixture.cpp daemon_integration_test.cpp daemon_recovery_test.cpp
     DEPS impasto_daemon impasto_test_support PkgConfig::LIBMODBUS nlohmann_json::nlohmann_json
-    TIMEOUT 60)
+    TIMEOUT 120)
   target_compile_definitions(impasto_daemon_integration_test PRIVATE
     IMPASTO_CLI="$<TARGET_FILE:impasto>"
     IMPASTO_FW_SIM="$<TARGET_FILE:impasto-fw-sim>"

@@ -5,6 +5,7 @@
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -145,15 +146,11 @@ void BoothTest::SetUp() {
   st->source = stack_dir_.string();
   version_id_ = MakeBundle(*st, dir_, bundle_root_);
   ASSERT_FALSE(version_id_.empty());
-  // What the camera will deliver, in capture order: the nine lamp frames, then the dark.
+  // What the camera sees: the closed-loop simulated camera returns lamp k's frame while the
+  // controller has lamp k lit, the dark frame while nothing is lit (capture.h), so a frame
+  // taken under the wrong lamp, or in the dark, shows.
   imaging::Stack cam = *st;
   cam.white.clear();
-  imaging::Frame dark;
-  dark.file = "dark";
-  dark.image = *st->dark;
-  dark.lamp.name = "DARK";
-  cam.frames.push_back(dark);
-  cam.dark.reset();
   const Status w = imaging::WriteStack(cam, camera_dir_);
   ASSERT_TRUE(w.ok()) << w.error().ToString();
   ASSERT_TRUE(StartSim());
@@ -184,7 +181,8 @@ bool BoothTest::StartSim() {
 
 bool BoothTest::StartDaemon(const nlohmann::json& overrides) {
   panel_port_ = FreeTcpPort();
-  nlohmann::json c = {{"rig", "unix:" + link_}, {"camera", "sim:camera"}, {"calibration", "bundles"},
+  nlohmann::json c = {{"rig", "unix:" + link_}, {"camera", "sim:camera?control=" + control_},
+                      {"calibration", "bundles"},
                       {"spool", "spool"}, {"output", "out"},
                       {"modbus", {{"address", "127.0.0.1"}, {"port", panel_port_}}},
                       {"lamps", {{"default", {{"settle_ms", 60}, {"exposure_ms", 30}}}}},
@@ -198,11 +196,57 @@ bool BoothTest::StartDaemon(const nlohmann::json& overrides) {
   return panel_.Connect(panel_port_, milliseconds(5000));
 }
 
-void BoothTest::DropJob(const std::string& name) {
+void BoothTest::DropJob(const std::string& name, const nlohmann::json& extra,
+                        const std::string& file) {
   fs::create_directories(spool_ / "incoming");
-  const fs::path tmp = spool_ / "incoming" / ("." + name + ".json");
-  std::ofstream(tmp) << nlohmann::json({{"name", name}}).dump();
-  fs::rename(tmp, spool_ / "incoming" / (name + ".json"));
+  const std::string f = file.empty() ? name + ".json" : file;
+  const fs::path tmp = spool_ / "incoming" / ("." + f);
+  nlohmann::json job = {{"name", name}};
+  job.update(extra);
+  std::ofstream(tmp) << job.dump();
+  fs::rename(tmp, spool_ / "incoming" / f);
+}
+
+std::string BoothTest::SimControl(const std::string& command) {
+  const int fd = socket(AF_UNIX, SOCK_STREAM, 0);
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  std::snprintf(a.sun_path, sizeof a.sun_path, "%s", control_.c_str());
+  std::string line;
+  const std::string cmd = command + "\n";
+  if (connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0 &&
+      write(fd, cmd.data(), cmd.size()) == static_cast<ssize_t>(cmd.size())) {
+    char ch;
+    while (read(fd, &ch, 1) == 1 && ch != '\n') line += ch;
+  }
+  close(fd);
+  return line;
+}
+
+std::vector<nlohmann::json> BoothTest::JournalEvents(const std::string& event, const std::string& job) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(spool_ / "journal.jsonl");
+  std::string line;
+  while (std::getline(in, line)) {
+    nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_discarded() || j.value("event", "") != event) continue;
+    if (!job.empty() && j.value("job", "") != job && j.value("job_file", "") != job + ".json") continue;
+    out.push_back(j);
+  }
+  return out;
+}
+
+int BoothTest::Cli(const std::string& args, std::string* out) {
+  const fs::path log = dir_ / "cli.out";
+  const std::string cmd = std::string("'") + IMPASTO_CLI + "' " + args + " > '" + log.string() + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  if (out) {
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    *out = ss.str();
+  }
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
 nlohmann::json BoothTest::WaitResult(const std::string& name, milliseconds timeout, bool* ok) {

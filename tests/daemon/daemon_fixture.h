@@ -43,12 +43,19 @@ class BoothTest : public ::testing::Test {
 
   bool StartSim();                    // impasto-fw-sim on link_ / control_
   bool StartDaemon(const nlohmann::json& overrides = nlohmann::json::object());
-  void DropJob(const std::string& name);
+  void DropJob(const std::string& name, const nlohmann::json& extra = nlohmann::json::object(),
+               const std::string& file = "");
   // The job's result JSON once it appears in done/ or failed/ (null on timeout).
   nlohmann::json WaitResult(const std::string& name, std::chrono::milliseconds timeout,
                             bool* ok = nullptr);
   // The sim's physical lamp outputs (`get` on its control socket); 0xFFFF when unreadable.
   unsigned SimLamps();
+  // One line to the sim's control socket, its one-line answer ("" when unreachable).
+  std::string SimControl(const std::string& command);
+  // Journal entries with this event (and, when given, this "job" or "job_file" field).
+  std::vector<nlohmann::json> JournalEvents(const std::string& event, const std::string& job = "");
+  // Runs `impasto ARGS...` and returns its exit status; its output goes to *out.
+  int Cli(const std::string& args, std::string* out = nullptr);
   // Polls the panel until `pred` holds (true) or the timeout passes; remembers every
   // booth_state seen in states_seen_.
   template <typename Pred>

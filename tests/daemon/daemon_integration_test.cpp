@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "archive/archive.h"
+#include "daemon/dose_ledger.h"
 #include "daemon/journal.h"
 #include "daemon_fixture.h"
 #include "imaging/image_io.h"
@@ -94,17 +95,22 @@ TEST_F(BoothTest, JobRunsFromSpoolToArchiveWithPanelDoseAndLampsOff) {
   // between the controller's acknowledgements, and under 1 s even when loaded; the
   // controller counted some on-time; lux·s = E × the longer count, exactly.  (The sim's own
   // count is 86-90 ms here, but fell to 20 ms with 3 extra CPU hogs: reported, not asserted.)
-  auto dose = daemon::ReadJournal(out_ / "dose.jsonl");
-  ASSERT_TRUE(dose.ok());
-  ASSERT_EQ(dose->entries.size(), 9u);
-  for (const auto& d : dose->entries) {
-    const double host_ms = d["on_ms"].get<double>();
-    const double ctl_ms = d["controller_on_ms"].get<double>();
-    const double lux = d["lamp"] == "TOP" ? 1000.0 : 800.0;
-    EXPECT_GE(host_ms, 90.0) << d.dump();
-    EXPECT_LT(host_ms, 1000.0) << d.dump();
-    EXPECT_GT(ctl_ms, 0.0) << d.dump();
-    EXPECT_DOUBLE_EQ(d["lux_s"].get<double>(), lux * std::max(host_ms, ctl_ms) / 1000.0);
+  auto dose = daemon::ReadDoseLedger(out_ / "dose.jsonl");
+  ASSERT_TRUE(dose.ok()) << dose.error().ToString();
+  ASSERT_EQ(dose->exposures.size(), 9u);
+  for (const auto& d : dose->exposures) {
+    SCOPED_TRACE(d.lamp);
+    EXPECT_FALSE(d.open);
+    EXPECT_EQ(d.artwork, "painting1");  // a job without "artwork" counts to its name
+    const double host_ms = d.on_ms;
+    ASSERT_TRUE(d.controller_on_ms.has_value());
+    const double ctl_ms = *d.controller_on_ms;
+    const double lux = d.lamp == "TOP" ? 1000.0 : 800.0;
+    EXPECT_GE(host_ms, 90.0);
+    EXPECT_LT(host_ms, 1000.0);
+    EXPECT_GT(ctl_ms, 0.0);
+    ASSERT_TRUE(d.lux_s.has_value());
+    EXPECT_DOUBLE_EQ(*d.lux_s, lux * std::max(host_ms, ctl_ms) / 1000.0);
   }
   // The journal holds the job's state changes in order.
   auto j = daemon::ReadJournal(spool_ / "journal.jsonl");
@@ -229,11 +235,12 @@ TEST_F(BoothTest, ClippedFrameFailsTheJobNamingTheFrameWithLampsOff) {
   EXPECT_FALSE(ok);
   EXPECT_EQ(res["error"]["where"], "frame 4 (lamp " + cam->frames[3].lamp.name + ")") << res.dump(2);
   EXPECT_NE(res["error"]["message"].get<std::string>().find("clipped"), std::string::npos);
-  EXPECT_EQ(res["frames"].size(), 4u);
+  EXPECT_EQ(res["frames"].size(), 5u);  // the dark frame (taken first), then lamps 1-4
   EXPECT_EQ(SimLamps(), 0u);
-  auto dose = daemon::ReadJournal(out_ / "dose.jsonl");
-  ASSERT_TRUE(dose.ok());
-  EXPECT_EQ(dose->entries.size(), 4u);
+  auto dose = daemon::ReadDoseLedger(out_ / "dose.jsonl");
+  ASSERT_TRUE(dose.ok()) << dose.error().ToString();
+  EXPECT_EQ(dose->exposures.size(), 4u);
+  for (const auto& d : dose->exposures) EXPECT_FALSE(d.open);
   ASSERT_TRUE(PollPanel([](const Regs& r) { return Failed(r) == 1; }, milliseconds(2000)));
   EXPECT_EQ(regs_[io::kRegLastError], io::PanelErrorCode(ErrorCode::kOutOfRange));
   EXPECT_FALSE(fs::exists(out_ / "glare" / "painting.exr"));
