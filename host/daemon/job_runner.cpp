@@ -311,16 +311,24 @@ Status Preflight(const JobContext& ctx, const JobSpec& spec, const calib::Bundle
   }
   // The artwork's budget: what this job would add at most (every lamp for its settle and
   // exposure, at the bundle's illuminance) on top of what the ledger already holds.
+  // The real on-time runs a little past settle + exposure (two command round trips and the
+  // camera's delivery): 10 % and 100 ms per lamp on top keep the plan an upper bound.
+  const std::optional<double> budget = ctx.config->BudgetLuxH(spec.artwork);
   double planned_lux_s = 0.0;
   for (size_t i = 0; i < lamp_index.size(); ++i) {
     const calib::BundleLamp& lamp = bundle.lamps[static_cast<size_t>(lamp_index[i])];
-    if (!lamp.illuminance_lux) continue;
+    if (!lamp.illuminance_lux) {
+      if (!budget) continue;
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "artwork \"" + spec.artwork + "\" has a dose budget but calibration " + bundle.version_id +
+                           " gives no illuminance for lamp " + lamp.name + ": its dose cannot be counted; no lamp was lit",
+                       ctx.config->calibration.string());
+    }
     const LampTiming t = TimingFor(*ctx.config, lamp.name);
-    planned_lux_s += *lamp.illuminance_lux * (t.settle_ms + t.exposure_ms) / 1000.0;
+    planned_lux_s += *lamp.illuminance_lux * ((t.settle_ms + t.exposure_ms) * 1.1 + 100.0) / 1000.0;
   }
   if (ctx.ledger) {
-    IMPASTO_RETURN_IF_ERROR(ctx.ledger->CheckBudget(spec.artwork, planned_lux_s,
-                                                    ctx.config->BudgetLuxH(spec.artwork)));
+    IMPASTO_RETURN_IF_ERROR(ctx.ledger->CheckBudget(spec.artwork, planned_lux_s, budget));
   }
   auto st = ctx.rig->GetStatus();
   if (!st.ok()) return RigError(ctx, st.error(), "reading the controller before the job");

@@ -124,16 +124,15 @@ TEST_F(BoothTest, KillMidCaptureBurnsNothingAndTheOperatorResumesIt) {
   EXPECT_GE(first["frames_reused"].size(), 4u);
   EXPECT_LE(first["frames_reused"].size(), 5u);
   // Same painting, same lamps, same camera: the resumed archive equals an uninterrupted one
-  // within noise.  The estimate's own error against the truth is 0.64 deg mean here (the
-  // integration test): a difference a hundredth of that on average, and under 0.1 deg at
-  // any pixel, is far below it (two uninterrupted runs differ by the estimator's parallel
-  // reductions alone; printed for comparison).
+  // within noise: it differs from one no more than two uninterrupted runs differ from each
+  // other (the dark frame of each run is its own capture), plus 0.001 deg, and by far less
+  // than the estimate's own error against the truth (0.64 deg mean in the integration test).
   auto a = archive::ReadArchive(out_ / "first" / "painting.exr");
   auto b = archive::ReadArchive(out_ / "second" / "painting.exr");
   auto c = archive::ReadArchive(out_ / "third" / "painting.exr");
   ASSERT_TRUE(a.ok() && b.ok() && c.ok());
-  const NormalDifference resumed = CompareNormals(*a, *b), plain = CompareNormals(*c, *b);
-  EXPECT_LT(resumed.mean_deg, 0.0064);
+  const NormalDifference resumed = CompareNormals(*a, *c), plain = CompareNormals(*b, *c);
+  EXPECT_LE(resumed.mean_deg, plain.mean_deg + 0.001);
   EXPECT_LT(resumed.max_deg, 0.1);
   std::printf("resumed vs uninterrupted normals: mean %.5f max %.4f deg (two uninterrupted runs: "
               "mean %.5f max %.4f)\n", resumed.mean_deg, resumed.max_deg, plain.mean_deg, plain.max_deg);
