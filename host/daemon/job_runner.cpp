@@ -60,6 +60,7 @@ class Capture {
   // reset, a shutdown, a lost link) or the controller's own dose counter shows that the
   // lamp was not lit for the whole exposure; never filed with a frame taken in the dark.
   Status Lamp(const calib::BundleLamp& lamp, int rig_lamp, int index) {
+    IMPASTO_RETURN_IF_ERROR(HoldWhilePaused());
     for (int attempt = 0;; ++attempt) {
       const uint64_t before = ctx_.link ? ctx_.link->disturbances() : 0;
       std::string invalid;
@@ -206,6 +207,19 @@ class Capture {
                    {"settle_ms", timing.settle_ms}, {"exposure_ms", timing.exposure_ms},
                    {"calibration_version", calibration_version_}};
     return frame;
+  }
+
+  // A pause (the panel's) takes effect between steps: every lamp is off here, and the job
+  // holds until resumed or stopped.  The controller stays armed (the loop keeps vouching).
+  Status HoldWhilePaused() {
+    if (!ctx_.progress->pause.load()) return OkStatus();
+    (void)ctx_.journal->Append("paused", {{"job", spec_.name}});
+    while (ctx_.progress->pause.load()) {
+      IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    (void)ctx_.journal->Append("resumed", {{"job", spec_.name}});
+    return OkStatus();
   }
 
   // Checks a good frame, keeps it and writes it to the job's folder at once.
