@@ -167,7 +167,7 @@ class Capture {
     }
     lit_since_ = Clock::now();
     ctx_.progress->current_lamp = rig_lamp;
-    (void)ctx_.journal->Append("lamp_on", {{"lamp", lamp.name}, {"rig_lamp", rig_lamp}});
+    (void)ctx_.journal->Append("lamp_on", {{"job", spec_.name}, {"lamp", lamp.name}, {"rig_lamp", rig_lamp}});
     IMPASTO_RETURN_IF_ERROR(Wait(ctx_, timing.settle_ms));
     const auto t_frame = Clock::now();
     const std::string what = FrameName(index, lamp.name);
