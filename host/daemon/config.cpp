@@ -8,6 +8,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "io/ip_network.h"
+
 namespace impasto::daemon {
 namespace {
 
@@ -152,6 +154,39 @@ Status ReadBudgets(const json& obj, const std::string& where, DaemonConfig* c) {
   return OkStatus();
 }
 
+// modbus.address must be an IP literal the server can bind; modbus.allow_write a list of IP
+// or CIDR strings, each checked as the panel will read it (io/ip_network.h).
+Status ReadModbus(const json& m, const KeyReader& mr, DaemonConfig* c) {
+  IMPASTO_RETURN_IF_ERROR(mr.String("address", false, &c->modbus_address));
+  if (const auto a = io::ParseIpAddress(c->modbus_address); !a.ok()) {
+    return MakeError(ErrorCode::kInvalidArgument, a.error().message, mr.Field("address"));
+  }
+  IMPASTO_RETURN_IF_ERROR(mr.Int("port", 0, 65535, &c->modbus_port));
+  if (m.contains("allow_write")) {
+    const json& list = m["allow_write"];
+    const std::string where = mr.Field("allow_write");
+    if (!list.is_array()) {
+      return MakeError(ErrorCode::kInvalidArgument,
+                       "must be an array of IP addresses or CIDR networks, e.g. [\"127.0.0.1/32\"]",
+                       where);
+    }
+    c->modbus_allow_write.clear();
+    for (size_t i = 0; i < list.size(); ++i) {
+      const std::string item = where + "[" + std::to_string(i) + "]";
+      if (!list[i].is_string()) return MakeError(ErrorCode::kInvalidArgument, "must be a string", item);
+      const std::string text = list[i].get<std::string>();
+      if (const auto n = io::ParseIpNetwork(text); !n.ok()) {
+        return MakeError(ErrorCode::kInvalidArgument, n.error().message, item);
+      }
+      c->modbus_allow_write.push_back(text);
+    }
+  }
+  // 256 connections is far more panels than a booth has; the limit bounds file descriptors.
+  IMPASTO_RETURN_IF_ERROR(mr.Int("max_connections", 1, 256, &c->modbus_max_connections));
+  IMPASTO_RETURN_IF_ERROR(mr.Int("idle_timeout_s", 1, 86400, &c->modbus_idle_timeout_s));
+  return OkStatus();
+}
+
 std::filesystem::path Resolve(const std::filesystem::path& base, const std::string& p) {
   const std::filesystem::path path(p);
   return path.is_absolute() || base.empty() ? path : base / path;
@@ -201,9 +236,9 @@ Result<DaemonConfig> ParseConfig(const std::string& json_text, const std::string
     const std::string mw = r.Field("modbus");
     if (!m.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", mw);
     KeyReader mr(m, mw);
-    IMPASTO_RETURN_IF_ERROR(mr.CheckKnown({"address", "port"}));
-    IMPASTO_RETURN_IF_ERROR(mr.String("address", false, &c.modbus_address));
-    IMPASTO_RETURN_IF_ERROR(mr.Int("port", 0, 65535, &c.modbus_port));
+    IMPASTO_RETURN_IF_ERROR(mr.CheckKnown(
+        {"address", "port", "allow_write", "max_connections", "idle_timeout_s"}));
+    IMPASTO_RETURN_IF_ERROR(ReadModbus(m, mr, &c));
   }
   if (r.Has("lamps")) {
     const json& l = doc["lamps"];

@@ -7,6 +7,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common/result.h"
 
@@ -27,8 +28,13 @@ struct DaemonConfig {
   std::filesystem::path calibration;   // bundle root (its `current` is used) or a version dir
   std::filesystem::path spool;         // incoming/ running/ done/ failed/ journal.jsonl
   std::filesystem::path output;        // <output>/<job>/painting.exr, preview.png; dose.jsonl
+  // The Modbus panel (protocol/modbus.md): address and port (0 = no panel), the peers that may
+  // write (IP or CIDR strings; empty = read-only), the connection limit and idle timeout.
   std::string modbus_address = "127.0.0.1";
-  int modbus_port = 0;                 // 0 = no panel
+  int modbus_port = 1502;
+  std::vector<std::string> modbus_allow_write = {"127.0.0.1/32", "::1/128"};
+  int modbus_max_connections = 16;
+  int modbus_idle_timeout_s = 60;
   LampTiming default_timing;
   std::map<std::string, LampTiming> lamp_timing;  // by bundle lamp name, overrides the default
   int heartbeat_ms = 250;              // rig heartbeat period (firmware allows 4 missed)

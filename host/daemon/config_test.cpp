@@ -28,7 +28,12 @@ TEST(Config, MinimalFileGetsDocumentedDefaultsAndRelativePathsResolveAgainstItsF
   EXPECT_EQ(c->camera, "sim:/srv/booth/stack");
   EXPECT_EQ(c->calibration, "/srv/booth/bundles");
   EXPECT_EQ(c->spool, "/srv/booth/spool");
-  EXPECT_EQ(c->modbus_port, 0);  // panel off unless asked for
+  // The panel is on by default, on loopback only, writable from the local host only.
+  EXPECT_EQ(c->modbus_address, "127.0.0.1");
+  EXPECT_EQ(c->modbus_port, 1502);
+  EXPECT_EQ(c->modbus_allow_write, (std::vector<std::string>{"127.0.0.1/32", "::1/128"}));
+  EXPECT_EQ(c->modbus_max_connections, 16);
+  EXPECT_EQ(c->modbus_idle_timeout_s, 60);
   EXPECT_EQ(c->heartbeat_ms, 250);
   EXPECT_TRUE(c->auto_run);
   EXPECT_EQ(TimingFor(*c, "TOP").settle_ms, 200);
@@ -59,6 +64,37 @@ TEST(Config, WrongTypesAndRangesAreNamed) {
   EXPECT_EQ(ParseError(With(R"("max_saturated_fraction": 1.5)")).where,
             "booth.json: max_saturated_fraction");
   EXPECT_EQ(ParseError(With(R"("auto_run": 1)")).where, "booth.json: auto_run");
+}
+
+TEST(Config, ModbusKeysAreReadAndAnAllowListEntryIsCheckedAsTheServerReadsIt) {
+  auto c = ParseConfig(With(R"("modbus": {"address": "::", "port": 0,
+      "allow_write": ["10.20.0.0/16", "192.168.1.7", "fd00::/8"],
+      "max_connections": 4, "idle_timeout_s": 600})"), "booth.json", "");
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_EQ(c->modbus_address, "::");
+  EXPECT_EQ(c->modbus_port, 0);  // no panel
+  EXPECT_EQ(c->modbus_allow_write,
+            (std::vector<std::string>{"10.20.0.0/16", "192.168.1.7", "fd00::/8"}));
+  EXPECT_EQ(c->modbus_max_connections, 4);
+  EXPECT_EQ(c->modbus_idle_timeout_s, 600);
+  // An empty list is a read-only panel, not the default.
+  c = ParseConfig(With(R"("modbus": {"allow_write": []})"), "booth.json", "");
+  ASSERT_TRUE(c.ok()) << c.error().ToString();
+  EXPECT_TRUE(c->modbus_allow_write.empty());
+
+  const Error host_bits = ParseError(With(R"("modbus": {"allow_write": ["127.0.0.1", "10.0.0.1/8"]})"));
+  EXPECT_EQ(host_bits.where, "booth.json: modbus: allow_write[1]");
+  EXPECT_NE(host_bits.message.find("10.0.0.1/8"), std::string::npos);
+  EXPECT_EQ(ParseError(With(R"("modbus": {"allow_write": "127.0.0.1"})")).where,
+            "booth.json: modbus: allow_write");
+  EXPECT_EQ(ParseError(With(R"("modbus": {"allow_write": [127]})")).where,
+            "booth.json: modbus: allow_write[0]");
+  EXPECT_EQ(ParseError(With(R"("modbus": {"address": "localhost"})")).where,
+            "booth.json: modbus: address");
+  EXPECT_EQ(ParseError(With(R"("modbus": {"max_connections": 0})")).where,
+            "booth.json: modbus: max_connections");
+  EXPECT_EQ(ParseError(With(R"("modbus": {"idle_timeout_s": 0})")).where,
+            "booth.json: modbus: idle_timeout_s");
 }
 
 TEST(Config, MissingRequiredKeyAndBadCameraAreNamed) {

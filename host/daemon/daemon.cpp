@@ -1,6 +1,7 @@
 // The event loop.
 #include "daemon/daemon.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include "daemon/frame_store.h"
@@ -46,7 +47,13 @@ Status Daemon::Start() {
   IMPASTO_RETURN_IF_ERROR(journal_.Open(config_.spool / "journal.jsonl"));
   IMPASTO_RETURN_IF_ERROR(ledger_.Open(config_.output / "dose.jsonl"));
   if (config_.modbus_port != 0) {
-    IMPASTO_RETURN_IF_ERROR(panel_.Start(config_.modbus_address, config_.modbus_port));
+    io::PanelOptions po;
+    po.address = config_.modbus_address;
+    po.port = config_.modbus_port;
+    po.allow_write = config_.modbus_allow_write;
+    po.max_connections = config_.modbus_max_connections;
+    po.idle_timeout = std::chrono::seconds(config_.modbus_idle_timeout_s);
+    IMPASTO_RETURN_IF_ERROR(panel_.Start(po));
     panel_on_ = true;
   }
   Note("daemon_started", {{"config", config_.source.string()}, {"rig", config_.rig},
@@ -158,10 +165,14 @@ void Daemon::StartNextJob() {
     return;
   }
   job_ = job;
+  if (spec.ok()) artwork_ = spec->artwork;
+  RefreshArtworkDose();
   Note("claimed", {{"job_file", job_->file}});
   log::Info("job " + job_->file + " started");
   progress_.phase = JobPhase::kQueued;
   progress_.cancel = false;
+  progress_.pause = false;
+  progress_.held = false;
   progress_.current_lamp = -1;
   progress_.lamps_done = 0;
   progress_.lamps_total = 0;
@@ -209,8 +220,10 @@ void Daemon::ReapJob(bool wait) {
   out.result["finished"] = UtcNow();
   const Status s = spool_->Finish(*job_, out.ok, out.result);
   if (!s.ok()) log::Error("cannot file the job's result: " + s.error().ToString());
+  RefreshArtworkDose();
   if (out.ok) {
     ++completed_;
+    last_archive_ms_ = static_cast<uint32_t>(out.result.value("last_frame_to_archive_ms", 0.0));
     Note("done", {{"job_file", job_->file}, {"archive", out.result.value("archive", "")}});
     log::Info("job " + job_->file + " done: " + out.result.value("archive", ""));
   } else {
@@ -237,16 +250,31 @@ void Daemon::Stop(const std::string& cause) {
   Note("stop_requested", {{"job_file", job_->file}, {"cause", cause}});
 }
 
+void Daemon::RefreshArtworkDose() {
+  dose_refreshed_ = std::chrono::steady_clock::now();
+  if (artwork_.empty()) return;
+  auto d = ledger_.Artwork(artwork_);
+  if (d.ok()) artwork_dose_lux_s_ = d->total_lux_s;
+}
+
 void Daemon::Publish() {
   if (!panel_on_) return;
   io::PanelState st;
   if (job_) {
     if (progress_.cancel.load()) {
       st.state = io::BoothState::kStopping;
+    } else if (progress_.held.load()) {  // paused, and the current step has finished
+      st.state = io::BoothState::kPaused;
     } else {
       st.state = progress_.phase.load() == JobPhase::kProcessing ? io::BoothState::kProcessing
                                                                   : io::BoothState::kCapturing;
     }
+    // Capture is 90 % of the bar (frames done of the job's lamps), processing the rest.
+    const int total = progress_.lamps_total.load(), done = progress_.lamps_done.load();
+    if (progress_.phase.load() == JobPhase::kProcessing) st.progress_permille = 900;
+    else if (total > 0) st.progress_permille = std::clamp(900 * done / total, 0, 900);
+    // The ledger is re-read at most once a second while a job runs (it is a whole file).
+    if (std::chrono::steady_clock::now() - dose_refreshed_ > std::chrono::seconds(1)) RefreshArtworkDose();
   } else {
     st.state = fault_reason_.empty() ? io::BoothState::kIdle : io::BoothState::kFault;
   }
@@ -256,6 +284,25 @@ void Daemon::Publish() {
   st.jobs_failed = failed_;
   const size_t queued = spool_ ? spool_->Pending().size() : 0;
   st.jobs_queued = static_cast<uint16_t>(std::min<size_t>(queued, 65535));
+  st.uptime_s = static_cast<uint32_t>(
+      std::chrono::duration_cast<std::chrono::seconds>(std::chrono::steady_clock::now() - started_).count());
+  const ControllerSnapshot c = link_->Snapshot();
+  if (c.connected && c.status_known) {
+    st.controller_state = c.state;
+    st.door = (c.inputs & IMPASTO_INPUT_DOOR_OPEN) ? io::DoorState::kOpen : io::DoorState::kClosed;
+    if (c.state == IMPASTO_STATE_SHUTDOWN) st.controller_reason = c.shutdown_reason;
+  }
+  if (fault_latched_) st.fault_cause = io::FaultCause::kRepeatedFailure;
+  else if (!fault_reason_.empty()) {
+    st.fault_cause = c.connected && c.status_known ? io::FaultCause::kControllerShutdown
+                                                   : io::FaultCause::kControllerUnreachable;
+  }
+  st.jobs_interrupted = static_cast<uint16_t>(std::min<size_t>(spool_ ? spool_->Interrupted().size() : 0, 65535));
+  st.last_archive_ms = last_archive_ms_;
+  st.artwork_dose_lux_s = artwork_dose_lux_s_;
+  if (!artwork_.empty()) {
+    if (auto b = config_.BudgetLuxH(artwork_)) st.artwork_budget_lux_s = *b * kLuxSecondsPerLuxHour;
+  }
   (void)panel_.Publish(st);
 }
 
@@ -266,8 +313,12 @@ void Daemon::TakeRequests() {
   std::error_code ec;
   if (!std::filesystem::exists(clear, ec)) return;
   std::filesystem::remove(clear, ec);
-  Note("clear_requested", {{"fault", fault_reason_}});
-  log::Info("clear-fault requested" + (fault_reason_.empty() ? std::string() : ": " + fault_reason_));
+  ClearFault("impasto booth clear");
+}
+
+void Daemon::ClearFault(const std::string& by) {
+  Note("clear_requested", {{"fault", fault_reason_}, {"by", by}});
+  log::Info("clear-fault requested by " + by + (fault_reason_.empty() ? std::string() : ": " + fault_reason_));
   fault_latched_ = false;
   last_cause_.clear();
   same_cause_count_ = 0;
@@ -281,17 +332,70 @@ void Daemon::TakeRequests() {
   fault_reason_.clear();
 }
 
+// One panel command, accepted or refused with its reason (protocol/modbus.md v2): the
+// panel's write is answered only once this has decided.
+io::PanelResult Daemon::OnPanelCommand(const io::PanelRequest& r) {
+  using R = io::PanelResult;
+  switch (r.command) {
+    case io::PanelCommand::kStart:
+      paused_ = false;
+      Note("start_requested", {{"peer", r.peer}});
+      return R::kAccepted;
+    case io::PanelCommand::kStop:
+      paused_ = true;  // a stopped booth stays stopped until the next start
+      if (job_) Stop("stop_request");
+      else Note("stop_requested", {{"cause", "stop_request"}, {"peer", r.peer}});
+      return R::kAccepted;
+    case io::PanelCommand::kPause:
+      if (!job_ || progress_.cancel.load() || progress_.phase.load() != JobPhase::kCapturing) {
+        return R::kWrongState;
+      }
+      // After the current step: the worker holds before its next lamp, every lamp off.
+      progress_.pause = true;
+      paused_ = true;
+      Note("pause_requested", {{"job_file", job_->file}, {"peer", r.peer}});
+      return R::kAccepted;
+    case io::PanelCommand::kResume:
+      if (!progress_.pause.load() && !paused_) return R::kWrongState;
+      progress_.pause = false;
+      paused_ = false;
+      Note("resume_requested", {{"peer", r.peer}});
+      return R::kAccepted;
+    case io::PanelCommand::kResumeInterrupted: {
+      const std::vector<ClaimedJob> waiting = spool_->Interrupted();
+      if (r.arg >= waiting.size()) return R::kBadArgument;
+      const Status s = spool_->Resume(waiting[r.arg].file);
+      Note("resume_interrupted", {{"job_file", waiting[r.arg].file}, {"peer", r.peer},
+                                  {"ok", s.ok()}});
+      if (!s.ok()) {
+        log::Error("panel resume of " + waiting[r.arg].file + ": " + s.error().ToString());
+        return R::kFailed;
+      }
+      return R::kAccepted;
+    }
+    case io::PanelCommand::kClearFault:
+      if (job_) return R::kBusy;
+      if (fault_reason_.empty() && !fault_latched_ && link_->Snapshot().state != IMPASTO_STATE_SHUTDOWN) {
+        return R::kWrongState;
+      }
+      ClearFault("panel " + r.peer);
+      return R::kAccepted;
+  }
+  return R::kUnknownCommand;
+}
+
 void Daemon::Tick() {
   if (panel_on_) {
-    for (io::PanelCommand c : panel_.PollCommands()) {
-      if (c == io::PanelCommand::kStart) {
-        paused_ = false;
-        Note("start_requested");
-      } else {
-        paused_ = true;  // a stopped booth stays stopped until the next start_request
-        if (job_) Stop("stop_request");
-        else Note("stop_requested", {{"cause", "stop_request"}});
-      }
+    for (const io::RefusedWrite& w : panel_.TakeAccessLog()) {
+      Note("panel_write_refused", {{"peer", w.peer}, {"function", w.function}, {"address", w.address},
+                                   {"quantity", w.quantity}, {"suppressed", w.suppressed}});
+      log::Warn("panel: " + w.ToString());
+    }
+    for (const io::PanelRequest& r : panel_.PollRequests()) {
+      const io::PanelResult res = OnPanelCommand(r);
+      Note("panel_command", {{"command", static_cast<int>(r.command)}, {"arg", r.arg},
+                             {"peer", r.peer}, {"result", static_cast<int>(res)}});
+      panel_.Complete(r.id, res);
     }
   }
   // Proof of progress for the controller's heartbeat: a loop that stops ticking (a wedged

@@ -45,6 +45,10 @@ class Daemon {
  private:
   void Tick();
   void TakeRequests();
+  // Clears the daemon's fault latch and, when latched, the controller's shutdown.
+  void ClearFault(const std::string& by);
+  io::PanelResult OnPanelCommand(const io::PanelRequest& r);
+  void RefreshArtworkDose();
   void StartNextJob();
   // Whether a job may be claimed now; sets fault_reason_ when the booth is in fault.
   bool ReadyForJob();
@@ -80,6 +84,12 @@ class Daemon {
   bool fault_latched_ = false;  // the daemon's own latch (the controller's is read live)
   std::string last_cause_;
   int same_cause_count_ = 0;
+  // Panel figures (protocol/modbus.md v2).
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  uint32_t last_archive_ms_ = 0;
+  std::string artwork_;  // the current (else the last) job's artwork
+  double artwork_dose_lux_s_ = 0.0;
+  std::chrono::steady_clock::time_point dose_refreshed_{};
 };
 
 }  // namespace impasto::daemon

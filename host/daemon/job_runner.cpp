@@ -214,10 +214,14 @@ class Capture {
   Status HoldWhilePaused() {
     if (!ctx_.progress->pause.load()) return OkStatus();
     (void)ctx_.journal->Append("paused", {{"job", spec_.name}});
-    while (ctx_.progress->pause.load()) {
-      IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
+    ctx_.progress->held = true;
+    Status s = OkStatus();
+    while (ctx_.progress->pause.load() && s.ok()) {
+      s = CheckAlive(ctx_);
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
+    ctx_.progress->held = false;
+    IMPASTO_RETURN_IF_ERROR(s);
     (void)ctx_.journal->Append("resumed", {{"job", spec_.name}});
     return OkStatus();
   }

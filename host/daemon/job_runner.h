@@ -33,6 +33,7 @@ struct JobProgress {
   std::atomic<int> current_lamp{-1};  // rig lamp index lit now, -1 when all are off
   std::atomic<bool> cancel{false};    // set by the loop: stop request or SIGTERM/SIGINT
   std::atomic<bool> pause{false};     // set by the loop: hold before the next lamp, lamps off
+  std::atomic<bool> held{false};      // set by the worker while it holds for a pause
   std::atomic<int> lamps_done{0};     // frames accepted (or reused on resume) so far
   std::atomic<int> lamps_total{0};
 };

@@ -122,6 +122,7 @@ void RigLink::ReadStatus() {
   snapshot_.shutdown_reason = st->shutdown_reason;
   snapshot_.shutdown_detail = st->shutdown_detail;
   snapshot_.lamp_mask = st->lamp_mask;
+  snapshot_.inputs = st->inputs;
   snapshot_.reset_cause = st->reset_cause;
   snapshot_.last_error.clear();
 }

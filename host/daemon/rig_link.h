@@ -34,6 +34,7 @@ struct ControllerSnapshot {
   uint8_t shutdown_reason = 0;
   uint8_t shutdown_detail = 0;
   uint16_t lamp_mask = 0;
+  uint8_t inputs = 0;  // IMPASTO_INPUT_* (door)
   uint8_t reset_cause = 0;
   std::string last_error;  // the last connect or status failure, "" when none
 };

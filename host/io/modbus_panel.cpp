@@ -1,272 +1,427 @@
-// Modbus TCP operator-panel server (libmodbus 3.1.6), register map in protocol/modbus.md.
+// The operator panel: the register snapshot, the command queue between the Modbus server's
+// thread and the daemon's loop, and the access rules of protocol/modbus.md.
 //
-// One server thread multiplexes the listening socket and every panel connection with
-// select(), the pattern libmodbus documents for several TCP clients (modbus_set_socket, then
-// modbus_receive/modbus_reply per readable socket).  The thread copies the published snapshot
-// into the libmodbus mapping under a short lock right before each reply, so a slow panel never
-// holds the lock while the network is busy and Publish() never waits on a socket.
+// Threads: the server thread (modbus_server.cpp) calls the hooks below; the daemon's loop calls
+// Publish(), PollRequests(), Complete() and TakeAccessLog().  Everything shared sits behind
+// `mu`, held only for copies, never across a socket call.
 #include "io/modbus_panel.h"
 
-#include <array>
-#include <atomic>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <deque>
 #include <mutex>
-#include <string>
-#include <thread>
+#include <unordered_map>
 
-#if IMPASTO_WITH_MODBUS
-#include <arpa/inet.h>
-#include <modbus/modbus.h>
-#include <netinet/in.h>
-#include <netinet/tcp.h>
-#include <sys/select.h>
-#include <sys/socket.h>
-#include <unistd.h>
-
-#include <fcntl.h>
-
-#include <cerrno>
-#endif
+#include "io/ip_network.h"
+#include "io/modbus_pdu.h"
+// Declarations only; modbus_server.cpp is compiled and linked with IMPASTO_WITH_MODBUS.
+#include "io/modbus_server.h"
 
 namespace impasto::io {
-
-uint16_t PanelErrorCode(ErrorCode code) { return static_cast<uint16_t>(static_cast<int>(code) + 1); }
-
-struct ModbusPanel::Impl {
-  std::mutex mu;
-  std::array<uint16_t, kRegisterCount> registers{};
-  std::vector<PanelCommand> commands;
-
-  std::atomic<bool> stop{false};
-  std::atomic<int> bound_port{0};
-  std::thread thread;
-#if IMPASTO_WITH_MODBUS
-  modbus_t* ctx = nullptr;
-  modbus_mapping_t* mapping = nullptr;
-  int listen_fd = -1;
-  int wake_fds[2] = {-1, -1};  // Stop() writes to [1] so select() returns at once
-
-  void Serve();
-  bool ServeOne(int fd);
-  void Release();
-#endif
-};
-
 namespace {
+
+constexpr size_t kAccessLogCapacity = 64;
 
 std::string Where(const std::string& address, int port) {
   return "modbus tcp " + address + ":" + std::to_string(port);
 }
 
+// lux·s as a u32 register pair: rounded to the nearest, saturating at the top of the range.
+uint32_t LuxSeconds(double v) {
+  if (v >= 4294967295.0) return 0xFFFFFFFFu;
+  return static_cast<uint32_t>(std::llround(v));
+}
+
+void PutU32(std::array<uint16_t, kRegisterCount>& r, int hi, uint32_t v) {
+  // High word at the lower address ("ABCD" word order), protocol/modbus.md.
+  r[static_cast<size_t>(hi)] = static_cast<uint16_t>(v >> 16);
+  r[static_cast<size_t>(hi) + 1] = static_cast<uint16_t>(v & 0xFFFFu);
+}
+
 }  // namespace
+
+uint16_t PanelErrorCode(ErrorCode code) {
+  return static_cast<uint16_t>(static_cast<int>(code) + 1);
+}
+
+std::string RefusedWrite::ToString() const {
+  char fc[8];
+  std::snprintf(fc, sizeof(fc), "0x%02X", function);
+  std::string s = "write refused (function " + std::string(fc) + ", address " +
+                  std::to_string(address) + ", " + std::to_string(quantity) +
+                  (quantity == 1 ? " item" : " items") + ") from " + peer +
+                  ": not on modbus.allow_write";
+  if (suppressed > 0) s += " (" + std::to_string(suppressed) + " earlier refusals not logged)";
+  return s;
+}
+
+struct ModbusPanel::Impl {
+  // One deferred Modbus reply: the write's commands and the reply to send once all are done.
+  struct Ticket {
+    std::vector<uint64_t> ids;
+    size_t completed = 0;
+    bool refused = false;
+    uint8_t function = 0;
+    std::vector<uint8_t> ok_reply;
+  };
+  struct Open {
+    uint64_t ticket = 0;  // 0: the write was answered already (timed out, or its client left)
+    PanelCommand command = PanelCommand::kStart;
+  };
+
+  std::mutex mu;
+  std::array<uint16_t, kRegisterCount> registers{};
+  std::deque<PanelRequest> queued;          // written, not yet taken by PollRequests()
+  std::unordered_map<uint64_t, Open> open;  // request id -> until Complete()
+  std::unordered_map<uint64_t, Ticket> tickets;
+  std::vector<RefusedWrite> access_log;
+  uint64_t suppressed = 0;
+  uint64_t next_id = 1;
+  uint64_t next_ticket = 1;
+  IpAllowList allow;  // set by Start() before the server thread runs; read only there
+#if IMPASTO_WITH_MODBUS
+  ModbusServer server;
+#endif
+
+  // Under mu: the result registers after a command's verdict.
+  void SetResultLocked(uint16_t code, PanelResult result) {
+    registers[kRegCommand] = code;
+    registers[kRegLastCommandResult] = static_cast<uint16_t>(result);
+    registers[kRegCommandCount] = static_cast<uint16_t>(registers[kRegCommandCount] + 1u);
+  }
+
+  void CompleteLocked(uint64_t id, PanelResult result) {
+    const auto it = open.find(id);
+    if (it == open.end()) return;
+    SetResultLocked(static_cast<uint16_t>(it->second.command), result);
+    const auto t = tickets.find(it->second.ticket);
+    if (t != tickets.end()) {
+      ++t->second.completed;
+      t->second.refused = t->second.refused || result != PanelResult::kAccepted;
+    }
+    open.erase(it);
+  }
+
+  void LogRefusal(const ModbusPeer& peer, std::span<const uint8_t> pdu) {
+    RefusedWrite w;
+    w.peer = peer.text;
+    w.function = pdu[0];
+    if (pdu.size() >= 3) w.address = static_cast<uint16_t>(pdu[1] << 8 | pdu[2]);
+    const bool single = w.function == modbus::kWriteSingleCoil ||
+                        w.function == modbus::kWriteSingleRegister ||
+                        w.function == modbus::kMaskWriteRegister;
+    if (single) {
+      w.quantity = 1;
+    } else if (pdu.size() >= 5) {
+      w.quantity = static_cast<uint16_t>(pdu[3] << 8 | pdu[4]);
+    }
+    std::lock_guard<std::mutex> lock(mu);
+    if (access_log.size() >= kAccessLogCapacity) {
+      ++suppressed;
+      return;
+    }
+    w.suppressed = suppressed;
+    suppressed = 0;
+    access_log.push_back(std::move(w));
+  }
+
+  // Queues `commands` for the daemon; the reply waits for all of them.
+  ModbusReply Submit(const std::vector<PanelCommand>& commands, const ModbusPeer& peer,
+                     const modbus::Request& request) {
+    std::lock_guard<std::mutex> lock(mu);
+    const uint64_t ticket = next_ticket++;
+    Ticket& t = tickets[ticket];
+    t.function = request.function;
+    t.ok_reply = modbus::WriteReply(request);
+    for (PanelCommand c : commands) {
+      const uint64_t id = next_id++;
+      queued.push_back(PanelRequest{id, c, registers[kRegCommandArg], peer.text});
+      open[id] = Open{ticket, c};
+      t.ids.push_back(id);
+    }
+    return ModbusReply{{}, ticket};
+  }
+
+  ModbusReply WriteCoils(const modbus::Request& r, const ModbusPeer& peer) {
+    std::vector<PanelCommand> commands;
+    for (size_t i = 0; i < r.values.size(); ++i) {
+      if (r.values[i] != 0) commands.push_back(static_cast<PanelCommand>(r.address + i + 1));
+    }
+    if (commands.empty()) return ModbusReply{modbus::WriteReply(r), 0};  // 0 requests nothing
+    return Submit(commands, peer, r);
+  }
+
+  ModbusReply WriteRegisters(const modbus::Request& r, const ModbusPeer& peer) {
+    const int first = r.address, last = r.address + r.quantity - 1;
+    if (first < kRegCommand || last > kRegCommandArg) {
+      return ModbusReply{modbus::ExceptionPdu(r.function, modbus::kIllegalDataAddress), 0};
+    }
+    const bool has_code = first <= kRegCommand;
+    const bool has_arg = last >= kRegCommandArg;
+    const uint16_t code = has_code ? r.values[static_cast<size_t>(kRegCommand - first)] : 0;
+    std::unique_lock<std::mutex> lock(mu);
+    if (code > kMaxCommandCode) {
+      // Nothing of this write takes effect, the argument included.
+      SetResultLocked(code, PanelResult::kUnknownCommand);
+      return ModbusReply{modbus::ExceptionPdu(r.function, modbus::kIllegalDataValue), 0};
+    }
+    if (has_arg) registers[kRegCommandArg] = r.values[static_cast<size_t>(kRegCommandArg - first)];
+    lock.unlock();
+    if (code == 0) return ModbusReply{modbus::WriteReply(r), 0};  // "no command"
+    return Submit({static_cast<PanelCommand>(code)}, peer, r);
+  }
+
+  ModbusReply OnRequest(const ModbusPeer& peer, std::span<const uint8_t> pdu) {
+    const uint8_t function = pdu.empty() ? 0 : pdu[0];
+    if (modbus::IsWriteFunction(function) && !allow.Allows(peer.address)) {
+      LogRefusal(peer, pdu);
+      return ModbusReply{modbus::ExceptionPdu(function, modbus::kIllegalFunction), 0};
+    }
+    auto decoded = modbus::Decode(pdu, kCoilCount, kRegisterCount);
+    if (auto* ex = std::get_if<std::vector<uint8_t>>(&decoded)) return ModbusReply{*ex, 0};
+    const modbus::Request& r = std::get<modbus::Request>(decoded);
+    switch (r.function) {
+      case modbus::kReadCoils:
+        return ModbusReply{modbus::ReadCoilsReply(r.quantity), 0};
+      case modbus::kReadHoldingRegisters:
+      case modbus::kReadInputRegisters: {
+        std::array<uint16_t, kRegisterCount> copy;
+        {
+          std::lock_guard<std::mutex> lock(mu);
+          copy = registers;
+        }
+        return ModbusReply{
+            modbus::ReadRegistersReply(
+                r.function, std::span<const uint16_t>(copy).subspan(r.address, r.quantity)),
+            0};
+      }
+      case modbus::kWriteSingleCoil:
+      case modbus::kWriteMultipleCoils:
+        return WriteCoils(r, peer);
+      default:  // 06, 16
+        return WriteRegisters(r, peer);
+    }
+  }
+
+  std::optional<std::vector<uint8_t>> PollDeferred(uint64_t ticket, bool timed_out) {
+    std::lock_guard<std::mutex> lock(mu);
+    const auto it = tickets.find(ticket);
+    if (it == tickets.end()) {
+      return modbus::ExceptionPdu(0, modbus::kServerDeviceFailure);  // not reached: a bug
+    }
+    Ticket& t = it->second;
+    if (t.completed == t.ids.size()) {
+      std::vector<uint8_t> reply =
+          t.refused ? modbus::ExceptionPdu(t.function, modbus::kServerDeviceFailure) : t.ok_reply;
+      tickets.erase(it);
+      return reply;
+    }
+    if (!timed_out) return std::nullopt;
+    // The daemon did not answer in time.  A command it has not taken yet is withdrawn (it will
+    // never run); one it has taken may still take effect, and its Complete() still sets the
+    // result registers.
+    uint16_t code = 0;
+    for (uint64_t id : t.ids) {
+      const auto o = open.find(id);
+      if (o == open.end()) continue;
+      code = static_cast<uint16_t>(o->second.command);
+      const auto q = std::find_if(queued.begin(), queued.end(),
+                                  [id](const PanelRequest& p) { return p.id == id; });
+      if (q != queued.end()) {
+        queued.erase(q);
+        open.erase(o);
+      } else {
+        o->second.ticket = 0;
+      }
+    }
+    SetResultLocked(code, PanelResult::kTimedOut);
+    const uint8_t function = t.function;
+    tickets.erase(it);
+    return modbus::ExceptionPdu(function, modbus::kServerDeviceBusy);
+  }
+
+  void DropDeferred(uint64_t ticket) {
+    // The client left; its commands still reach the daemon (the write was received).
+    std::lock_guard<std::mutex> lock(mu);
+    const auto it = tickets.find(ticket);
+    if (it == tickets.end()) return;
+    for (uint64_t id : it->second.ids) {
+      const auto o = open.find(id);
+      if (o != open.end()) o->second.ticket = 0;
+    }
+    tickets.erase(it);
+  }
+
+  void Wake() {
+#if IMPASTO_WITH_MODBUS
+    server.Wake();
+#endif
+  }
+};
 
 ModbusPanel::ModbusPanel() : impl_(std::make_unique<Impl>()) {
   impl_->registers[kRegMapVersion] = kRegisterMapVersion;
+  impl_->registers[kRegControllerState] = kControllerStateUnknown;
 }
 
 ModbusPanel::~ModbusPanel() { Stop(); }
 
-int ModbusPanel::port() const { return impl_->bound_port.load(); }
-
 Status ModbusPanel::Publish(const PanelState& state) {
+  const auto out_of_range = [](const std::string& message, const std::string& field) {
+    return MakeError(ErrorCode::kOutOfRange, message, "PanelState." + field);
+  };
   if (state.current_lamp < -1 || state.current_lamp > 65533) {
-    return MakeError(ErrorCode::kOutOfRange,
-                     "current_lamp " + std::to_string(state.current_lamp) +
-                         " is not -1 (off) or a lamp index 0..65533",
-                     "PanelState.current_lamp");
+    return out_of_range("current_lamp " + std::to_string(state.current_lamp) +
+                            " is not -1 (off) or a lamp index 0..65533",
+                        "current_lamp");
+  }
+  if (state.progress_permille < 0 || state.progress_permille > 1000) {
+    return out_of_range(
+        "progress_permille " + std::to_string(state.progress_permille) + " is outside 0..1000",
+        "progress_permille");
+  }
+  if (!(state.artwork_dose_lux_s >= 0)) {  // also NaN
+    return out_of_range("artwork_dose_lux_s must be a number >= 0", "artwork_dose_lux_s");
+  }
+  if (state.artwork_budget_lux_s && !(*state.artwork_budget_lux_s > 0)) {
+    return out_of_range("artwork_budget_lux_s must be > 0 (nullopt: no budget)",
+                        "artwork_budget_lux_s");
   }
   std::lock_guard<std::mutex> lock(impl_->mu);
   auto& r = impl_->registers;
   r[kRegBoothState] = static_cast<uint16_t>(state.state);
   // Unsigned wrap-around is the intended heartbeat behaviour (protocol/modbus.md).
   r[kRegHeartbeat] = static_cast<uint16_t>(r[kRegHeartbeat] + 1u);
-  r[kRegCurrentLamp] = state.current_lamp < 0 ? kNoLampRegister
-                                              : static_cast<uint16_t>(state.current_lamp + 1);
+  r[kRegCurrentLamp] =
+      state.current_lamp < 0 ? kNoLampRegister : static_cast<uint16_t>(state.current_lamp + 1);
   r[kRegLastError] = state.last_error_code;
-  // 32-bit counters: high word at the lower address ("big-endian word order"), the order
-  // most panels call ABCD.
-  r[kRegJobsCompletedHi] = static_cast<uint16_t>(state.jobs_completed >> 16);
-  r[kRegJobsCompletedLo] = static_cast<uint16_t>(state.jobs_completed & 0xFFFFu);
-  r[kRegJobsFailedHi] = static_cast<uint16_t>(state.jobs_failed >> 16);
-  r[kRegJobsFailedLo] = static_cast<uint16_t>(state.jobs_failed & 0xFFFFu);
+  PutU32(r, kRegJobsCompletedHi, state.jobs_completed);
+  PutU32(r, kRegJobsFailedHi, state.jobs_failed);
   r[kRegJobsQueued] = state.jobs_queued;
+  r[kRegProgressPermille] = static_cast<uint16_t>(state.progress_permille);
+  PutU32(r, kRegUptimeHi, state.uptime_s);
+  r[kRegControllerState] =
+      state.controller_state ? *state.controller_state : kControllerStateUnknown;
+  r[kRegControllerReason] = state.controller_reason;
+  r[kRegDoorState] = static_cast<uint16_t>(state.door);
+  PutU32(r, kRegArtworkDoseHi, LuxSeconds(state.artwork_dose_lux_s));
+  // A budget below 0.5 lux·s still reads 1, never 0 ("no budget").
+  PutU32(r, kRegArtworkBudgetHi,
+         state.artwork_budget_lux_s ? std::max<uint32_t>(1, LuxSeconds(*state.artwork_budget_lux_s))
+                                    : 0);
+  r[kRegFaultCause] = static_cast<uint16_t>(state.fault_cause);
+  r[kRegJobsInterrupted] = state.jobs_interrupted;
+  PutU32(r, kRegLastArchiveHi, state.last_archive_ms);
   return OkStatus();
 }
 
-std::vector<PanelCommand> ModbusPanel::PollCommands() {
+std::vector<PanelRequest> ModbusPanel::PollRequests() {
   std::lock_guard<std::mutex> lock(impl_->mu);
-  std::vector<PanelCommand> out;
-  out.swap(impl_->commands);
+  std::vector<PanelRequest> out(impl_->queued.begin(), impl_->queued.end());
+  impl_->queued.clear();
   return out;
+}
+
+void ModbusPanel::Complete(uint64_t id, PanelResult result) {
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    impl_->CompleteLocked(id, result);
+  }
+  impl_->Wake();
+}
+
+std::vector<PanelCommand> ModbusPanel::PollCommands() {
+  std::vector<PanelCommand> out;
+  {
+    std::lock_guard<std::mutex> lock(impl_->mu);
+    std::deque<PanelRequest> taken;
+    taken.swap(impl_->queued);
+    for (const PanelRequest& r : taken) {
+      const bool v1 = r.command == PanelCommand::kStart || r.command == PanelCommand::kStop;
+      if (v1) out.push_back(r.command);
+      impl_->CompleteLocked(r.id, v1 ? PanelResult::kAccepted : PanelResult::kUnsupported);
+    }
+  }
+  impl_->Wake();
+  return out;
+}
+
+std::vector<RefusedWrite> ModbusPanel::TakeAccessLog() {
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  std::vector<RefusedWrite> out;
+  out.swap(impl_->access_log);
+  return out;
+}
+
+Status ModbusPanel::Start(const std::string& address, int port) {
+  PanelOptions o;
+  o.address = address;
+  o.port = port;
+  return Start(o);
 }
 
 #if IMPASTO_WITH_MODBUS
 
 bool ModbusPanel::Built() { return true; }
 
-Status ModbusPanel::Start(const std::string& address, int port) {
-  if (impl_->thread.joinable()) {
-    return MakeError(ErrorCode::kInvalidArgument, "the panel server is already running",
-                     Where(address, impl_->bound_port.load()));
+Status ModbusPanel::Start(const PanelOptions& options) {
+  const std::string where = Where(options.address, options.port);
+  auto allow = IpAllowList::Parse(options.allow_write);
+  if (!allow.ok()) {
+    return MakeError(ErrorCode::kInvalidArgument, allow.error().message,
+                     where + ": allow_write " + allow.error().where);
   }
-  if (port < 0 || port > 65535) {
-    return MakeError(ErrorCode::kInvalidArgument,
-                     "port " + std::to_string(port) + " is outside 0..65535", Where(address, port));
+  if (options.idle_timeout.count() <= 0 || options.request_timeout.count() <= 0 ||
+      options.command_timeout.count() <= 0) {
+    return MakeError(ErrorCode::kInvalidArgument, "timeouts must be positive", where);
   }
-  // libmodbus passes the address to inet_addr(), which maps garbage to 255.255.255.255; check
-  // it here so the error says what is wrong.
-  in_addr parsed{};
-  if (inet_pton(AF_INET, address.c_str(), &parsed) != 1) {
-    return MakeError(ErrorCode::kInvalidArgument,
-                     "'" + address + "' is not a dotted IPv4 address", Where(address, port));
+  if (port() != 0) {
+    return MakeError(ErrorCode::kInvalidArgument, "the panel server is already running", where);
   }
-  impl_->ctx = modbus_new_tcp(address.c_str(), port);
-  if (impl_->ctx == nullptr) {
-    return MakeError(ErrorCode::kIo, std::string("cannot create the Modbus context: ") +
-                                         modbus_strerror(errno), Where(address, port));
-  }
-  // A request already begun must arrive within 200 ms, or the connection is dropped; bounds
-  // how long one stalled panel can delay the others (default is 500 ms).
-  modbus_set_byte_timeout(impl_->ctx, 0, 200000);
-  impl_->listen_fd = modbus_tcp_listen(impl_->ctx, 8);
-  if (impl_->listen_fd < 0) {
-    const int err = errno;
-    impl_->Release();
-    return MakeError(ErrorCode::kIo,
-                     std::string("cannot listen (port in use, or address not local?): ") +
-                         modbus_strerror(err), Where(address, port));
-  }
-  sockaddr_in bound{};
-  socklen_t len = sizeof(bound);
-  if (getsockname(impl_->listen_fd, reinterpret_cast<sockaddr*>(&bound), &len) != 0) {
-    const int err = errno;
-    impl_->Release();
-    return MakeError(ErrorCode::kIo, std::string("getsockname failed: ") + modbus_strerror(err),
-                     Where(address, port));
-  }
-  impl_->mapping = modbus_mapping_new(kCoilCount, 0, kRegisterCount, kRegisterCount);
-  if (impl_->mapping == nullptr) {
-    impl_->Release();
-    return MakeError(ErrorCode::kInternal, "cannot allocate the Modbus register map",
-                     Where(address, port));
-  }
-  if (pipe2(impl_->wake_fds, O_CLOEXEC | O_NONBLOCK) != 0) {
-    const int err = errno;
-    impl_->Release();
-    return MakeError(ErrorCode::kIo, std::string("cannot create the wake-up pipe: ") +
-                                         modbus_strerror(err), Where(address, port));
-  }
-  impl_->bound_port = ntohs(bound.sin_port);
-  impl_->stop = false;
-  impl_->thread = std::thread([impl = impl_.get()] { impl->Serve(); });
-  return OkStatus();
+  impl_->allow = std::move(*allow);
+  ModbusServerOptions so;
+  so.address = options.address;
+  so.port = options.port;
+  so.max_connections = options.max_connections;
+  so.idle_timeout = options.idle_timeout;
+  so.request_timeout = options.request_timeout;
+  so.deferred_timeout = options.command_timeout;
+  Impl* impl = impl_.get();
+  ModbusServerHooks hooks;
+  hooks.on_request = [impl](const ModbusPeer& peer, std::span<const uint8_t> pdu) {
+    return impl->OnRequest(peer, pdu);
+  };
+  hooks.poll_deferred = [impl](uint64_t ticket, bool timed_out) {
+    return impl->PollDeferred(ticket, timed_out);
+  };
+  hooks.drop_deferred = [impl](uint64_t ticket) { impl->DropDeferred(ticket); };
+  return impl_->server.Start(so, std::move(hooks));
 }
 
 void ModbusPanel::Stop() {
-  if (!impl_->thread.joinable()) return;
-  impl_->stop = true;
-  const uint8_t byte = 1;
-  // A full pipe already holds a wake-up, so a failed write needs no handling.
-  [[maybe_unused]] const ssize_t written = write(impl_->wake_fds[1], &byte, 1);
-  impl_->thread.join();
-  impl_->Release();
-  impl_->bound_port = 0;
+  impl_->server.Stop();
+  std::lock_guard<std::mutex> lock(impl_->mu);
+  impl_->queued.clear();
+  impl_->open.clear();
+  impl_->tickets.clear();
 }
 
-void ModbusPanel::Impl::Release() {
-  if (listen_fd >= 0) close(listen_fd);
-  listen_fd = -1;
-  for (int& fd : wake_fds) {
-    if (fd >= 0) close(fd);
-    fd = -1;
-  }
-  if (mapping != nullptr) modbus_mapping_free(mapping);
-  mapping = nullptr;
-  if (ctx != nullptr) {
-    // The context's socket is whichever client was served last; Serve() closed it already.
-    modbus_set_socket(ctx, -1);
-    modbus_free(ctx);
-  }
-  ctx = nullptr;
-}
-
-void ModbusPanel::Impl::Serve() {
-  constexpr size_t kMaxClients = 16;   // more panels than a booth has; bounds the fd set
-  // Stop() also wakes select() through the pipe; the interval is only a safety net.
-  constexpr long kPollInterval_us = 50000;
-  std::vector<int> clients;
-  while (!stop.load()) {
-    fd_set readable;
-    FD_ZERO(&readable);
-    FD_SET(listen_fd, &readable);
-    FD_SET(wake_fds[0], &readable);
-    int max_fd = listen_fd > wake_fds[0] ? listen_fd : wake_fds[0];
-    for (int fd : clients) {
-      FD_SET(fd, &readable);
-      if (fd > max_fd) max_fd = fd;
-    }
-    timeval tv{0, kPollInterval_us};
-    const int n = select(max_fd + 1, &readable, nullptr, nullptr, &tv);
-    if (n <= 0 || FD_ISSET(wake_fds[0], &readable)) continue;  // the loop test sees stop
-    if (FD_ISSET(listen_fd, &readable)) {
-      const int fd = accept(listen_fd, nullptr, nullptr);
-      if (fd >= 0) {
-        if (clients.size() >= kMaxClients || fd >= FD_SETSIZE) {
-          close(fd);
-        } else {
-          // Replies are one small send each; without this, Nagle plus the panel's delayed
-          // ACK can hold a reply back by ~40 ms.
-          const int one = 1;
-          setsockopt(fd, IPPROTO_TCP, TCP_NODELAY, &one, sizeof(one));
-          clients.push_back(fd);
-        }
-      }
-    }
-    for (size_t i = 0; i < clients.size();) {
-      const int fd = clients[i];
-      if (FD_ISSET(fd, &readable) && !ServeOne(fd)) {
-        close(fd);
-        clients.erase(clients.begin() + static_cast<std::ptrdiff_t>(i));
-      } else {
-        ++i;
-      }
-    }
-  }
-  for (int fd : clients) close(fd);
-}
-
-// Answers one request on `fd`; false when the connection is gone or broken.
-bool ModbusPanel::Impl::ServeOne(int fd) {
-  modbus_set_socket(ctx, fd);
-  std::array<uint8_t, MODBUS_TCP_MAX_ADU_LENGTH> query{};
-  const int rc = modbus_receive(ctx, query.data());
-  if (rc == 0) return true;  // a request libmodbus chose to ignore
-  if (rc < 0) return false;  // EOF, reset, or a request that stalled past the byte timeout
-  {
-    std::lock_guard<std::mutex> lock(mu);
-    for (int i = 0; i < kRegisterCount; ++i) {
-      mapping->tab_registers[i] = registers[static_cast<size_t>(i)];
-      mapping->tab_input_registers[i] = registers[static_cast<size_t>(i)];
-    }
-  }
-  for (int i = 0; i < kCoilCount; ++i) mapping->tab_bits[i] = 0;
-  if (modbus_reply(ctx, query.data(), rc, mapping) < 0) return false;
-  std::lock_guard<std::mutex> lock(mu);
-  if (mapping->tab_bits[kCoilStartRequest] != 0) commands.push_back(PanelCommand::kStart);
-  if (mapping->tab_bits[kCoilStopRequest] != 0) commands.push_back(PanelCommand::kStop);
-  return true;
-}
+int ModbusPanel::port() const { return impl_->server.port(); }
 
 #else  // !IMPASTO_WITH_MODBUS
 
 bool ModbusPanel::Built() { return false; }
 
-Status ModbusPanel::Start(const std::string& address, int port) {
+Status ModbusPanel::Start(const PanelOptions& options) {
   return MakeError(ErrorCode::kUnsupported,
                    "this build has no Modbus panel (configure with -DIMPASTO_WITH_MODBUS=ON)",
-                   Where(address, port));
+                   Where(options.address, options.port));
 }
 
 void ModbusPanel::Stop() {}
+
+int ModbusPanel::port() const { return 0; }
 
 #endif  // IMPASTO_WITH_MODBUS
 

@@ -327,3 +327,43 @@ TEST_F(BoothTest, McuResetMidExposureRetakesThatFrame) {
 
 }  // namespace
 }  // namespace impasto::daemon_test
+
+namespace impasto::daemon_test {
+namespace {
+
+// The panel's commands (protocol/modbus.md v2, coil aliases): pause holds the job between
+// steps with every lamp off, resume finishes it; clear-fault lifts a latched controller.
+TEST_F(BoothTest, PanelPausesBetweenStepsResumesAndClearsAFault) {
+  ASSERT_TRUE(StartDaemon({{"lamps", {{"default", {{"settle_ms", 150}, {"exposure_ms", 60}}}}}}));
+  DropJob("held");
+  ASSERT_TRUE(PollPanel([](const Regs& r) {
+    return r[io::kRegBoothState] == static_cast<uint16_t>(io::BoothState::kCapturing) &&
+           r[io::kRegCurrentLamp] >= 2 && r[io::kRegCurrentLamp] != io::kNoLampRegister;
+  }, milliseconds(30000)));
+  ASSERT_TRUE(panel_.WriteCoil(2));  // pause_request: acknowledged once the daemon accepted it
+  ASSERT_TRUE(PollPanel([](const Regs& r) { return r[io::kRegBoothState] == static_cast<uint16_t>(io::BoothState::kPaused); },
+                        milliseconds(3000)))
+      << DaemonLog();
+  const size_t saved = JournalEvents("frame_saved", "held").size();
+  std::this_thread::sleep_for(milliseconds(1000));
+  EXPECT_EQ(SimLamps(), 0u) << "a paused job holds with every lamp off";
+  EXPECT_EQ(JournalEvents("frame_saved", "held").size(), saved) << "no frame taken while paused";
+  ASSERT_TRUE(panel_.WriteCoil(3));  // resume_request
+  bool ok = false;
+  nlohmann::json held = WaitResult("held", milliseconds(30000), &ok);
+  ASSERT_FALSE(held.is_null()) << DaemonLog();
+  EXPECT_TRUE(ok) << held.dump(2);
+  EXPECT_FALSE(JournalEvents("paused", "held").empty());
+  // A latched controller, then the panel's clear-fault once the cause is gone.
+  ASSERT_EQ(SimControl("stuck 4"), "ok");
+  ASSERT_TRUE(PollPanel([](const Regs& r) { return r[io::kRegBoothState] == static_cast<uint16_t>(io::BoothState::kFault); },
+                        milliseconds(3000)));
+  ASSERT_EQ(SimControl("stuck none"), "ok");
+  ASSERT_TRUE(panel_.WriteCoil(5));  // clear_fault_request
+  EXPECT_TRUE(PollPanel([](const Regs& r) { return r[io::kRegBoothState] == 0; }, milliseconds(3000)))
+      << DaemonLog();
+  EXPECT_FALSE(JournalEvents("controller_cleared").empty());
+}
+
+}  // namespace
+}  // namespace impasto::daemon_test
