@@ -132,7 +132,7 @@ bool Daemon::ReadyForJob() {
 }
 
 void Daemon::StartNextJob() {
-  if (job_ || paused_ || !ReadyForJob()) return;
+  if (job_ || paused_ || std::chrono::steady_clock::now() < hold_claims_until_ || !ReadyForJob()) return;
   std::shared_ptr<rig::RigClient> rig = link_->client();
   if (!rig) return;
   auto claimed = spool_->ClaimNext();
@@ -167,7 +167,9 @@ void Daemon::StartNextJob() {
   job_ = job;
   if (spec.ok()) artwork_ = spec->artwork;
   RefreshArtworkDose();
-  Note("claimed", {{"job_file", job_->file}});
+  const ControllerSnapshot cs = link_->Snapshot();
+  Note("claimed", {{"job_file", job_->file}, {"controller_state", cs.state},
+                   {"controller_reason", cs.shutdown_reason}});
   log::Info("job " + job_->file + " started");
   progress_.phase = JobPhase::kQueued;
   progress_.cancel = false;
@@ -216,6 +218,19 @@ void Daemon::ReapJob(bool wait) {
   if (!out.ok && !cancel_cause_.empty() && out.error.message == "stopped") {
     out.error.where = cancel_cause_;
     out.result["error"] = ErrorJson(out.error);
+  }
+  if (out.requeue) {
+    // The controller latched between the claim and the first lamp: back to the queue,
+    // untouched; the booth shows the fault at the next tick.
+    const Status u = spool_->Unclaim(*job_);
+    if (u.ok()) {
+      Note("requeued", {{"job_file", job_->file}, {"reason", out.error.message}});
+      hold_claims_until_ = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+      log::Warn("job " + job_->file + " not started (" + out.error.message + "): back in the queue");
+      job_.reset();
+      return;
+    }
+    log::Error("cannot put the job back in the queue: " + u.error().ToString());
   }
   out.result["finished"] = UtcNow();
   const Status s = spool_->Finish(*job_, out.ok, out.result);

@@ -84,6 +84,8 @@ class Daemon {
   bool fault_latched_ = false;  // the daemon's own latch (the controller's is read live)
   std::string last_cause_;
   int same_cause_count_ = 0;
+  // After a requeue, no claim until the controller's state has been read again.
+  std::chrono::steady_clock::time_point hold_claims_until_{};
   // Panel figures (protocol/modbus.md v2).
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   uint32_t last_archive_ms_ = 0;

@@ -21,6 +21,9 @@ namespace {
 
 using Clock = SteadyClock;
 
+// The pre-flight's message when the controller latched after the job was claimed.
+constexpr const char* kNotStartedLatched = "lamp controller is shut down";
+
 // A stop or a lost link ends the capture at the next check, at most 10 ms later.
 Status CheckAlive(const JobContext& ctx) {
   if (ctx.progress->cancel.load()) return MakeError(ErrorCode::kInternal, "stopped", "stop request");
@@ -352,7 +355,7 @@ Status Preflight(const JobContext& ctx, const JobSpec& spec, const calib::Bundle
   if (!st.ok()) return RigError(ctx, st.error(), "reading the controller before the job");
   if (st->state == IMPASTO_STATE_SHUTDOWN) {
     return MakeError(ErrorCode::kDevice,
-                     std::string("lamp controller is shut down: ") +
+                     std::string(kNotStartedLatched) + ": " +
                          impasto_shutdown_reason_name(st->shutdown_reason) + "; no lamp was lit",
                      ctx.config->rig);
   }
@@ -473,6 +476,10 @@ JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
   (void)ctx.journal->Append("capturing", {{"job", spec->name}, {"lamps", lamp_index.size()}});
   CaptureResult cap;
   Status s = CaptureAll(ctx, *spec, *bundle, lamp_index, &cap);
+  if (!s.ok() && cap.exposures.empty() && s.error().message.rfind(kNotStartedLatched, 0) == 0) {
+    out.requeue = true;  // nothing was lit: not this job's failure
+    return fail(s.error(), nullptr);
+  }
   // The light dose went to the ledger as it happened (an "on" record before each lamp lit);
   // the result repeats this job's share.
   nlohmann::json dose = nlohmann::json::array();

@@ -40,6 +40,9 @@ struct JobProgress {
 
 struct JobOutcome {
   bool ok = false;
+  // Not started after all, nothing lit (the controller latched between the claim and the
+  // first lamp): the job goes back to the queue, the booth into fault.
+  bool requeue = false;
   Error error;              // when !ok
   nlohmann::json result;    // written beside the job in done/ or failed/
 };

@@ -277,6 +277,10 @@ Status Spool::Interrupt(const ClaimedJob& job, const nlohmann::json& result) {
   return File(job.path, dir("interrupted"), job.file, result);
 }
 
+Status Spool::Unclaim(const ClaimedJob& job) {
+  return RenameNoReplace(job.path, dir("incoming") / job.file);
+}
+
 Status Spool::Refuse(const std::string& incoming_file, const nlohmann::json& result,
                      std::string* filed_as) {
   const fs::path from = dir("incoming") / incoming_file;

@@ -93,6 +93,10 @@ class Spool {
   // running/NAME.json -> interrupted/NAME.json, with `result` as interrupted/NAME.result.json
   // (written first, atomically).  Never overwrites: an error names the file that exists.
   Status Interrupt(const ClaimedJob& job, const nlohmann::json& result);
+  // running/NAME.json -> incoming/NAME.json: a claimed job the booth could not start after
+  // all (the controller latched between the claim and the first lamp; nothing was lit) goes
+  // back to the queue untouched.  Never overwrites.
+  Status Unclaim(const ClaimedJob& job);
   // Jobs in interrupted/, oldest first (path in interrupted/).
   std::vector<ClaimedJob> Interrupted() const;
   // Puts an interrupted job back in the queue: interrupted/NAME.json -> incoming/NAME.json

@@ -379,3 +379,34 @@ TEST_F(SpoolTest, RestartMovesAJobLeftInRunningToInterrupted) {
 
 }  // namespace
 }  // namespace impasto::daemon
+
+namespace impasto::daemon {
+namespace {
+
+// A claimed job the booth could not start (the controller latched before the first lamp)
+// goes back to incoming/ byte for byte, and never over a job of the same file name.
+TEST(SpoolUnclaim, PutsTheJobBackUntouchedAndNeverOverwrites) {
+  const fs::path root = fs::temp_directory_path() / ("impasto_unclaim_" + std::to_string(getpid()));
+  fs::remove_all(root);
+  auto spool = Spool::Open(root);
+  ASSERT_TRUE(spool.ok());
+  const std::string text = R"({"name": "back"})";
+  std::ofstream(root / "incoming" / "back.json") << text;
+  auto job = spool->ClaimNext();
+  ASSERT_TRUE(job.ok() && job->has_value());
+  ASSERT_TRUE(spool->Unclaim(**job).ok());
+  std::ifstream in(root / "incoming" / "back.json");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  EXPECT_EQ(ss.str(), text);
+  EXPECT_TRUE(spool->Running().empty());
+  job = spool->ClaimNext();
+  ASSERT_TRUE(job.ok() && job->has_value());
+  std::ofstream(root / "incoming" / "back.json") << R"({"name": "newer"})";
+  EXPECT_FALSE(spool->Unclaim(**job).ok());
+  EXPECT_TRUE(fs::exists(root / "running" / "back.json"));
+  fs::remove_all(root);
+}
+
+}  // namespace
+}  // namespace impasto::daemon

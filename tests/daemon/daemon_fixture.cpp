@@ -160,7 +160,13 @@ void BoothTest::TearDown() {
   daemon_.Signal(SIGTERM);
   if (daemon_.Wait(milliseconds(5000)) < 0) daemon_.Kill();
   sim_.Kill();
-  if (HasFailure()) std::fprintf(stderr, "--- impastod log ---\n%s\n", DaemonLog().c_str());
+  if (HasFailure()) {
+    std::fprintf(stderr, "--- impastod log ---\n%s\n", DaemonLog().c_str());
+    std::ifstream j(spool_ / "journal.jsonl");
+    std::stringstream ss;
+    ss << j.rdbuf();
+    std::fprintf(stderr, "--- journal ---\n%s\n", ss.str().c_str());
+  }
   std::error_code ec;
   fs::remove_all(dir_, ec);
 }

@@ -169,7 +169,11 @@ TEST_F(BoothTest, KillMidCaptureBurnsNothingAndTheOperatorResumesIt) {
 // waits, unburnt, until an operator clears it.
 TEST_F(BoothTest, LatchedControllerHoldsTheQueueInFaultUntilCleared) {
   ASSERT_TRUE(StartDaemon());
-  ASSERT_TRUE(PollPanel([](const Regs& r) { return r[io::kRegBoothState] == 0; }, milliseconds(5000)));
+  // Armed first (the lamp power on), so the stuck lamp draws current and latches.
+  const auto armed_by = std::chrono::steady_clock::now() + milliseconds(5000);
+  while (SimControl("get").find("relay=1") == std::string::npos && std::chrono::steady_clock::now() < armed_by) {
+    std::this_thread::sleep_for(milliseconds(10));
+  }
   ASSERT_EQ(SimControl("stuck 3"), "ok");
   ASSERT_TRUE(PollPanel([](const Regs& r) { return r[io::kRegBoothState] == static_cast<uint16_t>(io::BoothState::kFault); },
                         milliseconds(3000)))
