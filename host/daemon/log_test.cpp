@@ -8,7 +8,7 @@
 #include <unistd.h>
 
 #include <cstdlib>
-#include <regex>
+#include <cctype>
 #include <string>
 
 namespace impasto::daemon {
@@ -66,10 +66,15 @@ TEST(DaemonLog, ElsewhereLinesCarryUtcTimeAndLevelAndBracesPassThrough) {
     EXPECT_EQ(log::StyleFor(STDERR_FILENO), log::Style::kPlain);
     log::Warn("job {name} failed: 100 %");
   });
-  EXPECT_TRUE(std::regex_match(
-      text, std::regex(R"(\d{4}-\d\d-\d\dT\d\d:\d\d:\d\d\.\d{3}Z impastod warning: )"
-                       R"(job \{name\} failed: 100 %\n)")))
-      << text;
+  // "YYYY-MM-DDTHH:MM:SS.mmmZ " then the rest, checked by shape (no <regex>: GCC 12 warns
+  // about its internals in the sanitizer build).
+  const std::string shape = "dddd-dd-ddTdd:dd:dd.dddZ ";
+  ASSERT_GT(text.size(), shape.size()) << text;
+  for (size_t i = 0; i < shape.size(); ++i) {
+    if (shape[i] == 'd') EXPECT_TRUE(std::isdigit(static_cast<unsigned char>(text[i]))) << text;
+    else EXPECT_EQ(text[i], shape[i]) << text;
+  }
+  EXPECT_EQ(text.substr(shape.size()), "impastod warning: job {name} failed: 100 %\n");
 }
 
 TEST(DaemonLog, JournalStreamNamingAnotherFileIsIgnored) {

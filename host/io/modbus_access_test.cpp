@@ -6,7 +6,8 @@
 #include <unistd.h>
 
 #include <array>
-#include <regex>
+#include <cctype>
+#include <sstream>
 #include <thread>
 
 #include "io/modbus_panel.h"
@@ -169,12 +170,26 @@ TEST(ModbusAccessTest, AnEmptyAllowListMakesTheLocalHostReadOnlyToo) {
 // ---- mbpoll: a separate process and a second client implementation.
 
 // The values mbpoll printed as "[ref]: \tvalue", in order.
+// Parsed by hand rather than with <regex>: GCC 12 warns about its own <regex> internals
+// (-Wmaybe-uninitialized) in the sanitizer build, which -Werror turns into a failure.
 std::vector<long> MbpollValues(const std::string& output) {
   std::vector<long> values;
-  const std::regex row(R"(\[\d+\]:\s+(-?\d+))");
-  for (auto it = std::sregex_iterator(output.begin(), output.end(), row);
-       it != std::sregex_iterator(); ++it) {
-    values.push_back(std::stol((*it)[1]));
+  std::istringstream lines(output);
+  std::string line;
+  while (std::getline(lines, line)) {
+    const size_t open = line.find('[');
+    const size_t close = line.find("]:", open == std::string::npos ? 0 : open);
+    if (open == std::string::npos || close == std::string::npos || close == open + 1) continue;
+    bool digits = true;
+    for (size_t i = open + 1; i < close; ++i) digits &= std::isdigit(static_cast<unsigned char>(line[i])) != 0;
+    if (!digits) continue;
+    size_t at = close + 2;
+    while (at < line.size() && std::isspace(static_cast<unsigned char>(line[at]))) ++at;
+    size_t end = at;
+    if (end < line.size() && line[end] == '-') ++end;
+    while (end < line.size() && std::isdigit(static_cast<unsigned char>(line[end]))) ++end;
+    if (end == at || (end == at + 1 && line[at] == '-')) continue;
+    values.push_back(std::stol(line.substr(at, end - at)));
   }
   return values;
 }
