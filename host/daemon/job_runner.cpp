@@ -68,6 +68,12 @@ class Capture {
       const uint64_t before = ctx_.link ? ctx_.link->disturbances() : 0;
       std::string invalid;
       Result<imaging::ImageU16> frame = LampOnce(lamp, rig_lamp, index, &invalid);
+      // A failure may be the after-effect of a controller event still on its way to the
+      // link's thread (an MCU reset darkens the lamp at once, its STARTING arrives a moment
+      // later): give it 100 ms to show before calling the failure the step's own.
+      if (!frame.ok() && ctx_.link && ctx_.link->disturbances() == before) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      }
       if (ctx_.link && ctx_.link->disturbances() != before) {
         invalid = "a controller event (reset, shutdown or lost link) during the exposure";
       }
@@ -172,6 +178,16 @@ class Capture {
     ctx_.progress->current_lamp = rig_lamp;
     (void)ctx_.journal->Append("lamp_on", {{"job", spec_.name}, {"lamp", lamp.name}, {"rig_lamp", rig_lamp}});
     IMPASTO_RETURN_IF_ERROR(Wait(ctx_, timing.settle_ms));
+    // The lit lamp must draw current: none means a blown lamp or a dead current sensor, and
+    // with a dead sensor the controller's stuck-lamp guard is blind (firmware/README.md).
+    // 50 mA is the firmware's own "current low" figure.
+    if (auto st = ctx_.rig->GetStatus(); st.ok() && st->lamp_current_ma < 50) {
+      return MakeError(ErrorCode::kDevice,
+                       "lamp " + lamp.name + " is lit but the controller reads " +
+                           std::to_string(st->lamp_current_ma) +
+                           " mA: a blown lamp or a dead current sensor (which blinds the stuck-lamp guard)",
+                       ctx_.config->rig);
+    }
     const auto t_frame = Clock::now();
     const std::string what = FrameName(index, lamp.name);
     auto frame = camera_->CaptureFrame(ctx_.config->frame_timeout_ms);

@@ -371,3 +371,25 @@ TEST_F(BoothTest, PanelPausesBetweenStepsResumesAndClearsAFault) {
 
 }  // namespace
 }  // namespace impasto::daemon_test
+
+namespace impasto::daemon_test {
+namespace {
+
+// A lamp that draws no current once lit (blown, or the controller's current sensor dead,
+// which would blind its stuck-lamp guard) fails the job at that lamp, lamps off.
+TEST_F(BoothTest, LitLampWithoutCurrentFailsTheJobNamingIt) {
+  ASSERT_EQ(SimControl("current 0"), "ok");
+  ASSERT_TRUE(StartDaemon());
+  DropJob("dark_lamp");
+  bool ok = true;
+  nlohmann::json r = WaitResult("dark_lamp", milliseconds(20000), &ok);
+  ASSERT_FALSE(r.is_null()) << DaemonLog();
+  EXPECT_FALSE(ok);
+  const std::string msg = r["error"].value("message", "");
+  EXPECT_NE(msg.find("0 mA"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("current sensor"), std::string::npos) << msg;
+  EXPECT_EQ(SimLamps(), 0u);
+}
+
+}  // namespace
+}  // namespace impasto::daemon_test
