@@ -96,7 +96,14 @@ Status Daemon::Start() {
         auto dose = ledger_.Artwork(spec->artwork);
         if (dose.ok()) result["artwork_dose_lux_s"] = dose->total_lux_s;
       }
-      IMPASTO_RETURN_IF_ERROR(spool_->Interrupt(j, result));
+      // A kill between Interrupt's two steps (result written, job not yet moved) makes the
+      // next attempt find the result already there.  The booth must still start: the job
+      // stays in running/, which is never claimed, for a person to sort out.
+      if (const Status moved = spool_->Interrupt(j, result); !moved.ok()) {
+        Note("interrupt_failed", {{"job_file", j.file}, {"error", ErrorJson(moved.error())}});
+        log::Error("job " + j.file + " left in running/: " + moved.error().ToString());
+        continue;
+      }
       Note("interrupted", result);
       log::Warn("job " + j.file + " was interrupted by a restart: moved to interrupted/ (resume it with `impasto booth resume`)");
       ++interrupted_;

@@ -393,3 +393,27 @@ TEST_F(BoothTest, LitLampWithoutCurrentFailsTheJobNamingIt) {
 
 }  // namespace
 }  // namespace impasto::daemon_test
+
+namespace impasto::daemon_test {
+namespace {
+
+// A kill -9 between the two steps of moving an interrupted job (its result written into
+// interrupted/, the job file still in running/) must not stop the next start: the booth comes
+// up, says so in the journal, and leaves that job where it is, unclaimed.
+TEST_F(BoothTest, HalfMovedInterruptedJobDoesNotStopTheNextStart) {
+  fs::create_directories(spool_ / "running");
+  fs::create_directories(spool_ / "interrupted");
+  std::ofstream(spool_ / "running" / "torn.json") << R"({"name": "torn"})";
+  std::ofstream(spool_ / "interrupted" / "torn.result.json") << R"({"interrupted": "earlier"})";
+  ASSERT_TRUE(StartDaemon()) << DaemonLog();
+  EXPECT_FALSE(JournalEvents("interrupt_failed").empty());
+  EXPECT_TRUE(fs::exists(spool_ / "running" / "torn.json"));
+  DropJob("after");
+  bool ok = false;
+  ASSERT_FALSE(WaitResult("after", milliseconds(30000), &ok).is_null()) << DaemonLog();
+  EXPECT_TRUE(ok);
+  EXPECT_TRUE(fs::exists(spool_ / "running" / "torn.json"));
+}
+
+}  // namespace
+}  // namespace impasto::daemon_test
