@@ -46,16 +46,6 @@ Status Daemon::Start() {
   std::filesystem::create_directories(config_.spool / "requests", ec);
   IMPASTO_RETURN_IF_ERROR(journal_.Open(config_.spool / "journal.jsonl"));
   IMPASTO_RETURN_IF_ERROR(ledger_.Open(config_.output / "dose.jsonl"));
-  if (config_.modbus_port != 0) {
-    io::PanelOptions po;
-    po.address = config_.modbus_address;
-    po.port = config_.modbus_port;
-    po.allow_write = config_.modbus_allow_write;
-    po.max_connections = config_.modbus_max_connections;
-    po.idle_timeout = std::chrono::seconds(config_.modbus_idle_timeout_s);
-    IMPASTO_RETURN_IF_ERROR(panel_.Start(po));
-    panel_on_ = true;
-  }
   Note("daemon_started", {{"config", config_.source.string()}, {"rig", config_.rig},
                           {"camera", config_.camera}});
   // A lamp the dead daemon had lit is charged up to now: the ledger over-counts, never under.
@@ -76,7 +66,6 @@ Status Daemon::Start() {
     log::Info("controller: " + line);
   });
   link_->Start();
-  Publish();
   const std::vector<ClaimedJob> left = spool_->Running();
   if (!left.empty()) {
     // Safety first: the dead daemon may have left a lamp lit.  (The controller cuts it on its
@@ -109,6 +98,18 @@ Status Daemon::Start() {
       ++interrupted_;
     }
   }
+  // The panel opens last: a panel that answers means start-up recovery is done and journalled.
+  if (config_.modbus_port != 0) {
+    io::PanelOptions po;
+    po.address = config_.modbus_address;
+    po.port = config_.modbus_port;
+    po.allow_write = config_.modbus_allow_write;
+    po.max_connections = config_.modbus_max_connections;
+    po.idle_timeout = std::chrono::seconds(config_.modbus_idle_timeout_s);
+    IMPASTO_RETURN_IF_ERROR(panel_.Start(po));
+    panel_on_ = true;
+  }
+  Publish();
   return OkStatus();
 }
 
