@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include <modbus/modbus.h>
 
@@ -240,6 +241,15 @@ std::vector<nlohmann::json> BoothTest::JournalEvents(const std::string& event, c
     out.push_back(j);
   }
   return out;
+}
+
+bool BoothTest::WaitJournalEvent(const std::string& event, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (JournalEvents(event).empty()) {
+    if (std::chrono::steady_clock::now() >= end) return false;
+    std::this_thread::sleep_for(milliseconds(10));
+  }
+  return true;
 }
 
 int BoothTest::Cli(const std::string& args, std::string* out) {

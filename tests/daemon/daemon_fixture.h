@@ -54,6 +54,9 @@ class BoothTest : public ::testing::Test {
   std::string SimControl(const std::string& command);
   // Journal entries with this event (and, when given, this "job" or "job_file" field).
   std::vector<nlohmann::json> JournalEvents(const std::string& event, const std::string& job = "");
+  // Polls the journal until `event` appears (true) or the timeout passes: a controller event
+  // is journalled from the link's thread, so it may land just after the panel shows its effect.
+  bool WaitJournalEvent(const std::string& event, std::chrono::milliseconds timeout);
   // Runs `impasto ARGS...` and returns its exit status; its output goes to *out.
   int Cli(const std::string& args, std::string* out = nullptr);
   // Polls the panel until `pred` holds (true) or the timeout passes; remembers every

@@ -366,7 +366,7 @@ TEST_F(BoothTest, PanelPausesBetweenStepsResumesAndClearsAFault) {
   ASSERT_TRUE(panel_.WriteCoil(5));  // clear_fault_request
   EXPECT_TRUE(PollPanel([](const Regs& r) { return r[io::kRegBoothState] == 0; }, milliseconds(3000)))
       << DaemonLog();
-  EXPECT_FALSE(JournalEvents("controller_cleared").empty());
+  EXPECT_TRUE(WaitJournalEvent("controller_cleared", milliseconds(2000))) << DaemonLog();
 }
 
 }  // namespace
