@@ -9,6 +9,7 @@ endif()
 
 impasto_library(impasto_capture
   SOURCES
+    camera.cpp
     pixel_convert.cpp
     sim_camera.cpp
     v4l2_camera.cpp

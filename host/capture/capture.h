@@ -3,9 +3,26 @@
 // replays a stack directory for tests and the demo.  Vendor types (V4L2 buffers, libcamera
 // requests) never cross this header: each backend keeps them in its own .cpp (pimpl).
 //
-// Life cycle: Make*Camera() builds a closed camera; Open() acquires the device and starts
-// streaming; CaptureFrame() returns the next frame; Close() (also run by the destructor)
-// stops streaming and releases the device.  A Camera is used from one thread at a time.
+// Life cycle: Make*Camera() builds a closed camera; Open() acquires the device, applies the
+// fixed capture settings and starts streaming; Capture() returns a fresh frame; Close() (also
+// run by the destructor) stops streaming and releases the device.  A Camera is used from one
+// thread at a time.
+//
+// The fresh-frame contract, which every backend keeps (the estimator is only as good as the
+// frame labelled "lamp AZ090"): Capture(request) returns a frame whose exposure started at or
+// after request.not_before_us -- the lamp-on time, or the call's own time.  Buffers the driver
+// filled earlier (queued before the lamp was lit, or exposed under the previous lamp) are
+// discarded and requeued, never returned; when the backend cannot tell when a frame's
+// exposure began it must not guess -- it discards every frame already queued at the call and
+// returns the first one the driver completes after that (stated in FrameMeta::start_source).
+// A driver sequence gap (a dropped frame) is counted in FrameMeta and is an error when it
+// falls between the stale frames discarded and the frame returned only if the backend could
+// then no longer prove the frame fresh.  No fresh frame within the timeout is kTimeout naming
+// the device and saying how many stale frames were discarded.
+//
+// Times are host steady-clock microseconds (std::chrono::steady_clock, which on Linux is
+// CLOCK_MONOTONIC: the clock of V4L2's MONOTONIC timestamps, of libcamera's SensorTimestamp,
+// and of rig::HostNowUs()).
 #pragma once
 
 #include <filesystem>
@@ -28,12 +45,58 @@ struct CameraInfo {
   std::vector<std::string> formats;  // pixel formats offered, as FourCC/libcamera names
 };
 
-// Requested stream geometry.  The driver may adjust it; Describe() after Open() reports what
-// was granted through CameraInfo and the frames carry their own size.
+// Fixed capture settings: the booth never lets the camera choose.  Auto exposure, auto gain
+// and auto white balance are switched off at Open(); exposure and gain are set and read back.
+// A camera that cannot hold them is refused at Open() with kUnsupported naming the control.
+struct CaptureSettings {
+  double exposure_us = 0.0;     // 0 = keep the device's current manual value (still fixed)
+  double analogue_gain = 0.0;   // 0 = keep the device's current value; else linear gain
+  // Fixed white-balance gains (red, blue) where the backend applies colour gains; 0 = unity.
+  double colour_gain_red = 0.0;
+  double colour_gain_blue = 0.0;
+  // Prefer a raw Bayer stream (demosaiced on the host) when the camera offers one.
+  bool prefer_raw = true;
+};
+
+// Requested stream geometry and settings.  The driver may adjust the size; Describe() after
+// Open() reports what was granted through CameraInfo and the frames carry their own size.
 struct StreamRequest {
   int width_px = 0;   // 0 = the backend's default
   int height_px = 0;
+  CaptureSettings settings;
 };
+
+// What the camera says about one frame; travels with the frame into the stack and the
+// archive's report.
+struct FrameMeta {
+  int64_t sequence = -1;           // driver frame counter (V4L2 buf.sequence); -1 unknown
+  int64_t exposure_start_us = -1;  // host steady clock; -1 unknown (see start_source)
+  int64_t timestamp_us = -1;       // the driver's own timestamp of the frame, host clock
+  // How exposure_start_us was obtained: "driver" (driver timestamp of start of exposure),
+  // "driver-eof" (end-of-frame timestamp minus exposure and readout), "requeue" (no usable
+  // timestamp: freshness by discarding everything queued at the call), "render" (simulated).
+  std::string start_source;
+  double exposure_us = 0.0;        // applied, as read back from the device (0 unknown)
+  double analogue_gain = 0.0;      // applied, as read back (0 unknown)
+  std::string pixel_format;        // as delivered: "RGB3", "YUYV", "RGGB", "SRGGB10", ...
+  int stale_discarded = 0;         // buffers discarded because they began before not_before_us
+  int sequence_gap = 0;            // frames the driver dropped since the previous frame
+};
+
+struct Frame {
+  imaging::ImageU16 image;
+  FrameMeta meta;
+};
+
+struct FrameRequest {
+  int timeout_ms = 3000;
+  // The frame's exposure must start at or after this host steady-clock time; -1 = the time
+  // of the call.
+  int64_t not_before_us = -1;
+};
+
+// Host steady-clock microseconds now (the time base of FrameMeta and FrameRequest).
+int64_t SteadyNowUs();
 
 class Camera {
  public:
@@ -43,10 +106,12 @@ class Camera {
   virtual Status Open() = 0;
   // Model, sensor size and formats.  Works before Open() where the backend allows it.
   virtual Result<CameraInfo> Describe() const = 0;
-  // The next frame: 3-channel RGB at 16 bits (8-bit sources scaled by 65535/255), or as
-  // delivered for 16-bit data.  Codes are as delivered, not linearised.  kTimeout when no
-  // frame arrived within `timeout_ms`.
-  virtual Result<imaging::ImageU16> CaptureFrame(int timeout_ms) = 0;
+  // A fresh frame (the contract above): 3-channel RGB at 16 bits (8-bit sources scaled by
+  // 65535/255, 10/12-bit raw scaled to 16), with its metadata.  Codes are as delivered, not
+  // linearised.  kTimeout when no fresh frame arrived within request.timeout_ms.
+  virtual Result<Frame> Capture(const FrameRequest& request) = 0;
+  // Capture() with not_before = now, image only.
+  Result<imaging::ImageU16> CaptureFrame(int timeout_ms);
   // Stops streaming and releases the device; safe to call twice.
   virtual void Close() = 0;
 };

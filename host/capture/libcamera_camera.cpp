@@ -92,7 +92,14 @@ class LibcameraCamera final : public Camera {
     return info;
   }
 
-  Result<imaging::ImageU16> CaptureFrame(int timeout_ms) override {
+  Result<Frame> Capture(const FrameRequest& request) override {
+    IMPASTO_ASSIGN_OR_RETURN(imaging::ImageU16 image, NextImage(request.timeout_ms));
+    Frame f;
+    f.image = std::move(image);
+    return f;
+  }
+
+  Result<imaging::ImageU16> NextImage(int timeout_ms) {
     if (!started_) return MakeError(ErrorCode::kInvalidArgument, "camera is not open", id_);
     lc::Request* request = nullptr;
     {

@@ -174,7 +174,14 @@ class ReplayCamera final : public Camera {
     return SimInfo(dir_, open_ && !stack_.frames.empty() ? &stack_.frames.front().image : nullptr);
   }
 
-  Result<imaging::ImageU16> CaptureFrame(int /*timeout_ms*/) override {
+  Result<Frame> Capture(const FrameRequest& request) override {
+    IMPASTO_ASSIGN_OR_RETURN(imaging::ImageU16 image, NextImage(request.timeout_ms));
+    Frame f;
+    f.image = std::move(image);
+    return f;
+  }
+
+  Result<imaging::ImageU16> NextImage(int /*timeout_ms*/) {
     if (!open_) {
       return MakeError(ErrorCode::kInvalidArgument, "camera is not open", dir_.string());
     }
@@ -242,7 +249,14 @@ class ClosedLoopCamera final : public Camera {
   }
 
   // The lamps lit at the moment of the `get` decide the frame.
-  Result<imaging::ImageU16> CaptureFrame(int timeout_ms) override {
+  Result<Frame> Capture(const FrameRequest& request) override {
+    IMPASTO_ASSIGN_OR_RETURN(imaging::ImageU16 image, NextImage(request.timeout_ms));
+    Frame f;
+    f.image = std::move(image);
+    return f;
+  }
+
+  Result<imaging::ImageU16> NextImage(int timeout_ms) {
     if (!open_) {
       return MakeError(ErrorCode::kInvalidArgument, "camera is not open", spec_.stack_dir.string());
     }
@@ -254,7 +268,7 @@ class ClosedLoopCamera final : public Camera {
     std::vector<const imaging::ImageU16*> lit;
     for (int bit = 0; bit < 32; ++bit) {
       if (((mask >> bit) & 1u) == 0) continue;
-      IMPASTO_ASSIGN_OR_RETURN(const imaging::ImageU16* frame, Frame(bit, mask));
+      IMPASTO_ASSIGN_OR_RETURN(const imaging::ImageU16* frame, LampFrame(bit, mask));
       lit.push_back(frame);
     }
     if (lit.size() == 1) return *lit.front();
@@ -285,7 +299,7 @@ class ClosedLoopCamera final : public Camera {
   }
 
   // Stack frame `bit` (0-based), read once.
-  Result<const imaging::ImageU16*> Frame(int bit, uint32_t mask) {
+  Result<const imaging::ImageU16*> LampFrame(int bit, uint32_t mask) {
     if (auto it = frames_.find(bit); it != frames_.end()) return &it->second;
     const std::string what = "controller lamp bit " + std::to_string(bit) + " is lit (mask " +
                              MaskText(mask) + ")";
@@ -328,7 +342,7 @@ class BadSpecCamera final : public Camera {
   explicit BadSpecCamera(Error error) : error_(std::move(error)) {}
   Status Open() override { return error_; }
   Result<CameraInfo> Describe() const override { return error_; }
-  Result<imaging::ImageU16> CaptureFrame(int) override { return error_; }
+  Result<Frame> Capture(const FrameRequest&) override { return error_; }
   void Close() override {}
 
  private:

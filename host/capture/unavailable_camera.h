@@ -16,7 +16,7 @@ class UnavailableCamera final : public Camera {
   Result<CameraInfo> Describe() const override {
     return MakeError(ErrorCode::kUnsupported, why_, id_);
   }
-  Result<imaging::ImageU16> CaptureFrame(int) override {
+  Result<Frame> Capture(const FrameRequest&) override {
     return MakeError(ErrorCode::kUnsupported, why_, id_);
   }
   void Close() override {}
