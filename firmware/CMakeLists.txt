@@ -24,7 +24,7 @@ if(BUILD_TESTING)
   # The core's state machine against a mock board (core/mock_board.cpp).
   impasto_test(impasto_fw_core_test
     SOURCES core/mock_board.cpp core/sequencer_test.cpp core/core_test.cpp
-            core/vectors_test.cpp core/link_test.cpp core/safety_test.cpp
+            core/vectors_test.cpp core/link_test.cpp core/safety_test.cpp core/edges_test.cpp
     DEPS impasto_fw_core impasto_common
     TIMEOUT 30)
 endif()

@@ -75,6 +75,38 @@ TEST(Cobs, DecodeInvertsEncodeAndRejectsGarbage) {
   EXPECT_EQ(impasto_cobs_decode(runs_past_end, 2, out, sizeof out), -1);
 }
 
+// The decoder writes no byte past `cap`: a buffer exactly the decoded size is enough, one
+// byte less is an error, and the byte after the buffer is never touched (a canary).  Both
+// kinds of output byte are checked: a copied one and the zero a block code stands for.
+TEST(Cobs, DecoderNeverWritesPastItsCapacity) {
+  for (const Bytes& in : {Bytes{1, 2, 3, 4}, Bytes{1, 2, 0, 3}, Bytes{5, 0}, Range(1, 254)}) {
+    const Bytes enc = Encode(in);
+    Bytes exact(in.size() + 1, 0xA5);
+    EXPECT_EQ(impasto_cobs_decode(enc.data(), enc.size(), exact.data(), in.size()),
+              static_cast<long>(in.size()));
+    EXPECT_EQ(exact.back(), 0xA5);
+    for (size_t cap = 0; cap < in.size(); ++cap) {
+      Bytes out(cap + 1, 0xA5);
+      EXPECT_EQ(impasto_cobs_decode(enc.data(), enc.size(), out.data(), cap), -1)
+          << "input of " << in.size() << " bytes into " << cap;
+      EXPECT_EQ(out[cap], 0xA5) << "wrote past a capacity of " << cap;
+    }
+  }
+}
+
+TEST(Cobs, EncoderRefusesABufferOneByteTooSmall) {
+  const Bytes in = Range(1, 254);
+  Bytes out(IMPASTO_COBS_MAX_ENCODED(in.size()));
+  EXPECT_EQ(impasto_cobs_encode(in.data(), in.size(), out.data(), out.size() - 1), 0u);
+}
+
+TEST(Frame, EncoderRefusesAPayloadOverTheMaximum) {
+  uint8_t payload[IMPASTO_MAX_PAYLOAD + 1] = {};
+  uint8_t out[IMPASTO_MAX_ENCODED + 8];
+  EXPECT_GT(impasto_frame_encode(1, 1, payload, IMPASTO_MAX_PAYLOAD, out, sizeof out), 0u);
+  EXPECT_EQ(impasto_frame_encode(1, 1, payload, IMPASTO_MAX_PAYLOAD + 1, out, sizeof out), 0u);
+}
+
 TEST(Frame, RoundTripsAndResynchronisesAfterGarbage) {
   uint8_t payload[3] = {0x00, 0x42, 0x00};
   // 9: a zero high byte; 0x1234 and 65535: beyond a u8 seq; 256: a zero low byte.

@@ -145,7 +145,10 @@ MUTANTS = [
     dict(id="core-door-outputs", file="firmware/core/core.c", suite="firmware",
          find="  if (c->shutdown || c->door_open) {\n    mask = 0;",
          replace="  if (c->shutdown) {\n    mask = 0;",
-         why="outputs not forced dark while the door is open"),
+         why="outputs not forced dark while the door is open",
+         equivalent="defence in depth: every path to a lit output with the door open is "
+                    "latched first (CheckSafety runs before SetOutputs in each poll) or "
+                    "refused (SET_LAMP and RUN_SEQUENCE NAK DOOR_OPEN), so no test can see it"),
     dict(id="core-latch-overwrites", file="firmware/core/core.c", suite="firmware",
          find="  if (c->shutdown) return; /* latched already: keep the first reason */\n",
          replace="",

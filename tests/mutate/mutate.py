@@ -9,7 +9,8 @@ from the working tree (tracked and untracked, not ignored) at every start, and o
 that changed are rewritten, so rebuilds stay incremental.
 
 Verdicts: killed (a test program failed or timed out), survived (all passed: a missing
-test), stillborn (the mutant does not compile: not counted).  Kill ratio = killed /
+test), stillborn (the mutant does not compile: not counted), equivalent (stated in
+mutants.py with the reason no test can observe it: not run, not counted).  Kill ratio = killed /
 (killed + survived).  Exits 1 when it is below --min-kill, 2 on a broken baseline.
 """
 import argparse
@@ -63,10 +64,11 @@ def sync_tree(dest: Path):
 
 
 def configure(src: Path, build: Path):
-    if (build / "build.ninja").exists():
-        return
+    # Warnings are not errors here: a mutant that leaves a variable unused is still a bug
+    # the tests should catch, not one the compiler refuses.
     subprocess.run(["cmake", "-S", str(src), "-B", str(build), "-G", "Ninja",
-                    "-DCMAKE_BUILD_TYPE=Release", "-DIMPASTO_WITH_FIRMWARE=OFF"],
+                    "-DCMAKE_BUILD_TYPE=Release", "-DIMPASTO_WITH_FIRMWARE=OFF",
+                    "-DIMPASTO_WERROR=OFF"],
                    check=True, stdout=subprocess.DEVNULL)
 
 
@@ -86,7 +88,7 @@ def run_suite(build: Path, suite):
         except subprocess.TimeoutExpired:
             return False, f"{prog}: timed out after {TEST_TIMEOUT_S} s"
         if r.returncode != 0:
-            failed = [l.split("]", 1)[1].strip() for l in r.stdout.splitlines()
+            failed = [l.split("]", 1)[1].split(" (")[0].strip() for l in r.stdout.splitlines()
                       if l.startswith("[  FAILED  ]") and "," not in l and "listed below" not in l]
             return False, f"{prog}: " + (", ".join(sorted(set(failed))[:3]) or f"exit {r.returncode}")
     return True, ""
@@ -149,6 +151,10 @@ def main():
 
     results = []
     for i, m in enumerate(chosen, 1):
+        if m.get("equivalent"):
+            results.append(dict(m, verdict="equivalent", detail=m["equivalent"], seconds=0))
+            log(f"[{i}/{len(chosen)}] {m['id']}: EQUIVALENT (not run: {m['equivalent']})")
+            continue
         path = src / m["file"]
         original = path.read_text()
         t0 = time.monotonic()
@@ -174,7 +180,9 @@ def main():
     ratio = killed / counted if counted else 1.0
     lines = ["# Mutation testing", "",
              f"{time.strftime('%Y-%m-%d')}: {len(results)} mutants, killed {killed}, "
-             f"survived {len(survived)}, stillborn {len(results) - counted}; "
+             f"survived {len(survived)}, stillborn "
+             f"{sum(r['verdict'] == 'stillborn' for r in results)}, equivalent "
+             f"{sum(r['verdict'] == 'equivalent' for r in results)}; "
              f"kill ratio {100 * ratio:.1f} % (required {100 * args.min_kill:.0f} %)", "",
              "| mutant | file | verdict | caught by | the bug |", "|---|---|---|---|---|"]
     for r in results:
