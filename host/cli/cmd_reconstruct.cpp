@@ -40,6 +40,7 @@ struct ReconstructFlags {
   std::string basis_set;
   std::string calibration;
   int threads = 0;
+  bool allow_invalid = false;
   std::optional<double> tile_error_deg;  // unset: the estimator's default
 };
 
@@ -77,8 +78,11 @@ Status RunReconstruct(const ReconstructFlags& f) {
   // An explicit --basis-set overrides the bundle's basis; otherwise the bundle's is used.
   if (f.basis_set.empty() && !bundle_basis.empty()) opt.basis_csv = bundle_basis.string();
   opt.threads = f.threads;
+  if (f.allow_invalid) opt.max_invalid_fraction = 1.0;
   if (f.tile_error_deg) opt.tile_direction_error_deg = *f.tile_error_deg;
   IMPASTO_ASSIGN_OR_RETURN(estimator::EstimateResult result, estimator::Estimate(stack, opt));
+  // Said before anything is written, and kept in the report and the archive header.
+  for (const std::string& a : result.assumptions) std::fprintf(stderr, "impasto reconstruct: assumed: %s\n", a.c_str());
   if (!calibration_version.empty()) result.archive.calibration_version = calibration_version;
   IMPASTO_RETURN_IF_ERROR(archive::WriteArchive(result.archive, f.out));
   if (!f.report.empty()) {
@@ -113,6 +117,8 @@ void Register_reconstruct(CLI::App& app, CommandContext& ctx) {
   sub->add_option("--method", flags->method, "Selection: none, paper (§3.2) or robust (default)");
   sub->add_option("--lights", flags->lights, "1-based subset of the stack's lights, e.g. 52,92,80");
   sub->add_option("--report", flags->report, "Write the estimator's report (JSON) here");
+  sub->add_flag("--allow-invalid", flags->allow_invalid,
+                "Write the archive even when more than half of its pixels have no valid estimate");
   sub->add_flag("--no-specular", flags->no_specular, "Do not fit the varnish lobe (eqs 14-18)");
   sub->add_flag("--luminance", flags->luminance, "Photometric stereo on mean RGB instead of G");
   sub->add_flag("--refine-specular", flags->refine_specular,

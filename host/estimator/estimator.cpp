@@ -3,7 +3,10 @@
 // report of what was modelled and why.
 #include "estimator/estimator.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <limits>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -12,6 +15,8 @@
 #include "estimator/basis.h"
 #include "estimator/basis_io.h"
 #include "estimator/estimator_report.h"
+
+#include <Eigen/SVD>
 #include "estimator/photometric.h"
 #include "estimator/reflectance.h"
 #include "estimator/refine.h"
@@ -45,9 +50,44 @@ Eigen::Vector3d BoundedSolve(const void* model, const Eigen::Vector3d& rho) {
 
 }  // namespace
 
+double LightSetCondition(const imaging::Stack& stack) {
+  const int n = static_cast<int>(stack.frames.size());
+  if (n < 3) return std::numeric_limits<double>::infinity();
+  Eigen::MatrixXd l(n, 3);
+  for (int i = 0; i < n; ++i) l.row(i) = stack.frames[static_cast<size_t>(i)].lamp.direction.normalized();
+  const Eigen::Vector3d sv = Eigen::JacobiSVD<Eigen::MatrixXd>(l).singularValues();
+  // Relative to the largest: below double precision's reach the set is rank-deficient.
+  return sv(2) > 1e-12 * sv(0) ? sv(0) / sv(2) : std::numeric_limits<double>::infinity();
+}
+
+Status CheckLightGeometry(const imaging::Stack& stack) {
+  const int n = static_cast<int>(stack.frames.size());
+  if (n < 3) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     std::to_string(n) + " lamp(s): a surface normal has three unknowns, so at "
+                         "least 3 lamps in different directions are needed",
+                     "lamp directions");
+  }
+  const double cond = LightSetCondition(stack);
+  if (!(cond <= kMaxLightSetCond)) {
+    char buf[96];
+    std::snprintf(buf, sizeof buf, "%.3g", cond);
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "the " + std::to_string(n) + " lamp directions span too little for "
+                         "photometric stereo: condition number " + buf + " (limit " +
+                         std::to_string(static_cast<int>(kMaxLightSetCond)) +
+                         "); they need three directions well apart, not all in one plane "
+                         "through the surface point (or all the same)",
+                     "lamp directions");
+  }
+  return OkStatus();
+}
+
 Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOptions& options) {
   const auto t_start = Clock::now();
   IMPASTO_RETURN_IF_ERROR(ValidateOptions(options));
+  IMPASTO_RETURN_IF_ERROR(CheckLightGeometry(stack));
+  std::vector<std::string> assumptions;
   IMPASTO_ASSIGN_OR_RETURN(FlatFieldSetup setup, FlatFieldSetup::Create(stack, options));
   ReportBuilder report;
   report.SetSetup(setup, stack);
@@ -65,6 +105,8 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
   } else {
     IMPASTO_ASSIGN_OR_RETURN(camera, spectral::LoadCamera(spectral::kDefaultCamera));
     camera_note = "assumed (the stack names none)";
+    assumptions.push_back("camera: " + std::string(spectral::kDefaultCamera) +
+                          " assumed (the stack names none); pass --camera or add \"camera\" to the manifest");
   }
   spectral::Spectrum illuminant;
   std::string illuminant_name = stack.illuminant_name;
@@ -74,6 +116,7 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
   } else {
     IMPASTO_ASSIGN_OR_RETURN(illuminant, spectral::LoadIlluminant("A"));
     illuminant_name = "A (assumed: the stack has no lamp SPD)";
+    assumptions.push_back("lamp spectrum: CIE illuminant A assumed (the stack has no lamp SPD)");
   }
   Basis basis;
   if (!options.basis_csv.empty()) {
@@ -181,7 +224,26 @@ Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOpti
   ar.canvas_height_mm = stack.canvas_height_mm > 0.0 ? stack.canvas_height_mm : setup.pixel_pitch_mm * h;
   report.SetModel(model, camera.name, camera_note, illuminant_name, basis.source);
   report.SetOptions(options);
+  if (!setup.near_lights && std::any_of(stack.frames.begin(), stack.frames.end(),
+                                        [](const imaging::Frame& f) { return f.lamp.position_mm.has_value(); })) {
+    assumptions.push_back("lamps treated as distant: the stack gives lamp positions but no pixel pitch, "
+                          "so no pixel can be placed relative to them");
+  }
+  report.SetAssumptions(assumptions);
   report.AddTiming("total_ms", MsSince(t_start));
+  // A mostly invalid result is not an archive anyone asked for (the stack, its lamps or its
+  // white frames are wrong): an error, unless the caller allows it.
+  const double invalid_fraction = counts.pixels > 0 ? static_cast<double>(counts.invalid) / counts.pixels : 0.0;
+  if (invalid_fraction > options.max_invalid_fraction) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, "%.1f %% of the pixels have no valid estimate (limit %.0f %%)",
+                  100.0 * invalid_fraction, 100.0 * options.max_invalid_fraction);
+    return MakeError(ErrorCode::kNumerical,
+                     std::string(buf) + ": check the frames, the lamp directions and the white frames "
+                         "(or allow it: --allow-invalid)",
+                     "estimate");
+  }
+  result.assumptions = assumptions;
   result.report_json = report.Json();
   ar.estimator_json = result.report_json;
   return result;

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include "archive/archive.h"
 #include "common/result.h"
@@ -47,6 +48,9 @@ struct EstimatorOptions {
                                    // vector is within this of the normal (0 = off)
   int specular_cone_drops = 3;      // at most this many such drops per pixel
   double saturation_fraction = 0.98;  // raw ≥ this × white_level is clipped
+  // An estimate with more than this fraction of its pixels invalid is an error, not an
+  // archive (1.0: write whatever comes out; the CLI's --allow-invalid).
+  double max_invalid_fraction = 0.5;
   double noise_floor_codes = -1.0;    // (I − dark) below this is shadow; < 0: 5√2 σ_read of dark
   int specular_max_pixels = 4'000'000;  // the lobe fit samples a grid of at most this many
   // Near lamps: directions are held constant over square geometry tiles whose direction error
@@ -68,7 +72,19 @@ struct EstimateResult {
   archive::Archive archive;
   Quality quality;
   std::string report_json;  // what was modelled and why, stage timings, counts
+  // Every default taken because the stack did not say (camera, lamp spectrum, distant lamps
+  // for lack of a pixel pitch), one sentence each; also the report's "assumptions".
+  std::vector<std::string> assumptions;
 };
+
+// Before any work: the lamp directions must span the three dimensions of a normal.  Refuses
+// (kInvalidArgument, naming the lamp directions) fewer than 3 lamps, or directions whose
+// matrix L (one unit row per lamp) has cond(L) = σ_max/σ_min above kMaxLightSetCond, with the
+// condition number in the message.  Near lamps are judged by their nominal directions.
+inline constexpr double kMaxLightSetCond = 100.0;
+Status CheckLightGeometry(const imaging::Stack& stack);
+// cond(L) of the stack's nominal lamp directions; +inf when they are rank-deficient.
+double LightSetCondition(const imaging::Stack& stack);
 
 Result<EstimateResult> Estimate(const imaging::Stack& stack, const EstimatorOptions& options);
 

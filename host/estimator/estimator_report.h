@@ -3,6 +3,7 @@
 #pragma once
 
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -26,6 +27,7 @@ class ReportBuilder {
   void SetModel(const ReflectanceModel& model, const std::string& camera, const std::string& camera_note,
                 const std::string& illuminant, const std::string& basis_source);
   void SetOptions(const EstimatorOptions& options);
+  void SetAssumptions(const std::vector<std::string>& a) { j_["assumptions"] = a; }
   void AddTiming(const std::string& name, double ms) { j_["timings_ms"][name] = ms; }
   std::string Json() const { return j_.dump(2); }
 

@@ -7,11 +7,13 @@
 #include <cmath>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string_view>
 #include <system_error>
 #include <vector>
 
 #include "common/atomic_file.h"
+#include "imaging/tiff_read.h"
 
 namespace impasto::imaging {
 namespace fs = std::filesystem;
@@ -64,6 +66,21 @@ bool IsIntegerFormat(const OIIO::TypeDesc& t) {
          t.basetype == OIIO::TypeDesc::UINT32 || t.basetype == OIIO::TypeDesc::INT32;
 }
 
+bool IsTiffPath(const fs::path& path) {
+  const std::string ext = Lower(path.extension().string());
+  return ext == ".tif" || ext == ".tiff";
+}
+
+// A TIFF in a layout tiff_read.h reads: every strip decoded and checked.  nullopt when the
+// layout is not one it reads (the caller then uses OpenImageIO, after CheckTiffExtent).
+Result<std::optional<TiffSamples>> ReadCheckedTiff(const fs::path& path) {
+  auto s = ReadTiffSamples(path);
+  if (s.ok()) return std::optional<TiffSamples>(std::move(s).value());
+  if (s.error().code != ErrorCode::kUnsupported) return s.error();
+  IMPASTO_RETURN_IF_ERROR(CheckTiffExtent(path));
+  return std::optional<TiffSamples>();
+}
+
 std::vector<uint16_t> SrgbDecodeTable(int levels) {
   std::vector<uint16_t> table(static_cast<size_t>(levels));
   const double max_code = levels - 1;
@@ -104,7 +121,37 @@ Result<ImageInfo> ReadImageInfo(const fs::path& path) {
   return info;
 }
 
+// 8-bit codes widened exactly (v x 257), or through the sRGB table when asked.
+std::array<uint16_t, 256> WidenTable(bool srgb_decode) {
+  std::array<uint16_t, 256> widen{};
+  if (srgb_decode) {
+    const auto table = SrgbDecodeTable(256);
+    std::copy(table.begin(), table.end(), widen.begin());
+  } else {
+    for (int v = 0; v < 256; ++v) widen[static_cast<size_t>(v)] = static_cast<uint16_t>(v * 257);
+  }
+  return widen;
+}
+
 Result<ImageU16> ReadImageU16(const fs::path& path, const ImageReadOptions& options) {
+  if (IsTiffPath(path)) {
+    IMPASTO_ASSIGN_OR_RETURN(std::optional<TiffSamples> t, ReadCheckedTiff(path));
+    if (t) {
+      ImageU16 image(t->width, t->height, t->channels);
+      uint16_t* out = image.data();
+      if (t->bits == 8) {
+        const auto widen = WidenTable(options.srgb_decode);
+        for (size_t i = 0; i < t->bytes.size(); ++i) out[i] = widen[t->bytes[i]];
+      } else {
+        std::copy(t->words.begin(), t->words.end(), out);
+        if (options.srgb_decode) {
+          const auto table = SrgbDecodeTable(65536);
+          for (uint16_t& v : image.samples()) v = table[v];
+        }
+      }
+      return image;
+    }
+  }
   IMPASTO_ASSIGN_OR_RETURN(auto in, OpenInput(path));
   const OIIO::ImageSpec spec = in->spec();
   ImageU16 image(spec.width, spec.height, spec.nchannels);
@@ -116,13 +163,7 @@ Result<ImageU16> ReadImageU16(const fs::path& path, const ImageReadOptions& opti
                        path.string());
     }
     // Exact widening v × 257 (0 -> 0, 255 -> 65535); the sRGB table replaces it when asked.
-    std::array<uint16_t, 256> widen{};
-    if (options.srgb_decode) {
-      const auto table = SrgbDecodeTable(256);
-      std::copy(table.begin(), table.end(), widen.begin());
-    } else {
-      for (int v = 0; v < 256; ++v) widen[static_cast<size_t>(v)] = static_cast<uint16_t>(v * 257);
-    }
+    const auto widen = WidenTable(options.srgb_decode);
     uint16_t* out = image.data();
     for (size_t i = 0; i < bytes.size(); ++i) out[i] = widen[bytes[i]];
   } else {
@@ -142,6 +183,23 @@ Result<ImageU16> ReadImageU16(const fs::path& path, const ImageReadOptions& opti
 }
 
 Result<ImageF> ReadImageF(const fs::path& path, const ImageReadOptions& options) {
+  if (IsTiffPath(path)) {
+    IMPASTO_ASSIGN_OR_RETURN(std::optional<TiffSamples> t, ReadCheckedTiff(path));
+    if (t) {
+      // As OpenImageIO converts integers: code / max code.
+      ImageF image(t->width, t->height, t->channels);
+      float* out = image.data();
+      if (t->bits == 8) {
+        for (size_t i = 0; i < t->bytes.size(); ++i) out[i] = t->bytes[i] / 255.0f;
+      } else {
+        for (size_t i = 0; i < t->words.size(); ++i) out[i] = t->words[i] / 65535.0f;
+      }
+      if (options.srgb_decode) {
+        for (float& v : image.samples()) v = static_cast<float>(SrgbToLinear(v));
+      }
+      return image;
+    }
+  }
   IMPASTO_ASSIGN_OR_RETURN(auto in, OpenInput(path));
   const OIIO::ImageSpec spec = in->spec();
   ImageF image(spec.width, spec.height, spec.nchannels);

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <system_error>
 
@@ -196,6 +197,10 @@ Result<Stack> ReadManifestStack(const fs::path& path, const StackReadOptions& op
     if (*dst < 0.0) return r.Bad(key, "must be >= 0", ErrorCode::kOutOfRange);
   }
 
+  // A lamp's name is how its frame, its white board and its calibration are matched: two
+  // different lamps (directions or positions differ) under one name would silently pair one
+  // with the other's data.  Several frames of one lamp (an exposure series) keep its name.
+  std::map<std::string, std::pair<int, Lamp>> lamp_of_name;
   for (const int i : picked) {
     const std::string field = "frames[" + std::to_string(i) + "]";
     const json& fj = frames[static_cast<size_t>(i)];
@@ -204,6 +209,19 @@ Result<Stack> ReadManifestStack(const fs::path& path, const StackReadOptions& op
     IMPASTO_ASSIGN_OR_RETURN(frame.file, r.String(fj, "file", field + ".file"));
     if (!fj.contains("lamp")) return r.Bad(field + ".lamp", "missing");
     IMPASTO_ASSIGN_OR_RETURN(frame.lamp, r.ReadLamp(fj["lamp"], field + ".lamp"));
+    if (!frame.lamp.name.empty()) {
+      const auto [it, fresh] = lamp_of_name.emplace(frame.lamp.name, std::make_pair(i, frame.lamp));
+      const Lamp& seen = it->second.second;
+      const bool same_lamp = seen.direction.isApprox(frame.lamp.direction, 1e-9) &&
+                             seen.position_mm.has_value() == frame.lamp.position_mm.has_value() &&
+                             (!seen.position_mm || seen.position_mm->isApprox(*frame.lamp.position_mm, 1e-9));
+      if (!fresh && !same_lamp) {
+        return r.Bad(field + ".lamp.name",
+                     "\"" + frame.lamp.name + "\" is already the name of frames[" +
+                         std::to_string(it->second.first) +
+                         "]'s lamp, which has another direction or position: each lamp needs its own name");
+      }
+    }
     IMPASTO_ASSIGN_OR_RETURN(frame.image, r.Image(frame.file, field + ".file", srgb));
     stack.frames.push_back(std::move(frame));
   }

@@ -194,6 +194,26 @@ TEST(ManifestTest, BadLampDirectionIsNamed) {
       << r.error().ToString();
 }
 
+// Two lamps of one name would pair a frame with another lamp's white board and calibration;
+// two frames of one lamp (an exposure series) keep its name.
+TEST(ManifestTest, TwoLampsOfOneNameAreRefusedNamingBoth) {
+  TempDir dir("manifest_dup");
+  Stack s = MakeStack();
+  s.frames[2].lamp.name = s.frames[0].lamp.name;
+  ASSERT_TRUE(WriteStack(s, dir.path()).ok());
+  auto r = ReadStack(dir.path());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().where.find("frames[2].lamp.name"), std::string::npos) << r.error().ToString();
+  EXPECT_NE(r.error().message.find("frames[0]"), std::string::npos) << r.error().ToString();
+  // The same lamp twice is fine.
+  TempDir series("manifest_series");
+  Stack t = MakeStack();
+  t.frames[2].lamp = t.frames[0].lamp;
+  ASSERT_TRUE(WriteStack(t, series.path()).ok());
+  auto ok = ReadStack(series.path());
+  EXPECT_TRUE(ok.ok()) << ok.error().ToString();
+}
+
 TEST(ManifestTest, EmptyAndFramelessManifestsAreRefused) {
   TempDir dir("manifest_empty");
   std::ofstream(dir.path() / "manifest.json") << "  \n";
