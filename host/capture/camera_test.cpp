@@ -2,10 +2,13 @@
 // V4L2 errors naming the device path, and the simulated camera replaying a stack in order.
 #include "capture/capture.h"
 
+#include <linux/videodev2.h>
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
+#include "capture/v4l2_formats.h"
 #include "imaging/stack_io.h"
 #include "imaging/test_util.h"
 
@@ -75,6 +78,38 @@ TEST(V4l2Backend, ListingSucceedsAndOnlyReportsCaptureNodes) {
   }
   ASSERT_TRUE(r.ok()) << r.error().ToString();
   for (const CameraInfo& info : *r) EXPECT_EQ(info.id.rfind("/dev/video", 0), 0u) << info.id;
+}
+
+// prefer_raw puts raw Bayer first, deepest first (16-bit before 8-bit, more photometric
+// resolution); without it the processed formats lead and raw is the last resort.
+TEST(V4l2Formats, PreferenceOrderFollowsPreferRaw) {
+  const auto raw_first = v4l2::PreferenceOrder(true);
+  ASSERT_EQ(raw_first.size(), 19u);  // 4 layouts x 4 depths + RGB24, BGR24, YUYV
+  EXPECT_EQ(raw_first.front()->kind, v4l2::FormatKind::kBayer);
+  EXPECT_EQ(raw_first.front()->bits, 16);
+  EXPECT_EQ(raw_first[15]->bits, 8);
+  EXPECT_EQ(raw_first.back()->fourcc, static_cast<uint32_t>(V4L2_PIX_FMT_YUYV));
+  const auto processed_first = v4l2::PreferenceOrder(false);
+  EXPECT_EQ(processed_first.front()->fourcc, static_cast<uint32_t>(V4L2_PIX_FMT_RGB24));
+  EXPECT_EQ(processed_first[2]->fourcc, static_cast<uint32_t>(V4L2_PIX_FMT_YUYV));
+  EXPECT_EQ(processed_first[3]->kind, v4l2::FormatKind::kBayer);
+  // Readable formats are found by fourcc with their layout; packed 10-bit and MJPEG are not.
+  const v4l2::PixelFormat* gb12 = v4l2::FindPixelFormat(V4L2_PIX_FMT_SGBRG12);
+  ASSERT_NE(gb12, nullptr);
+  EXPECT_EQ(gb12->bayer, BayerOrder::kGbrg);
+  EXPECT_STREQ(gb12->name, "SGBRG12");
+  EXPECT_EQ(v4l2::FindPixelFormat(V4L2_PIX_FMT_SRGGB10P), nullptr);
+  EXPECT_EQ(v4l2::FindPixelFormat(V4L2_PIX_FMT_MJPEG), nullptr);
+  EXPECT_EQ(v4l2::FourccName(V4L2_PIX_FMT_MJPEG), "MJPG");
+}
+
+TEST(V4l2Formats, ConversionErrorsNameTheDeviceAndFormat) {
+  const std::vector<uint8_t> bytes(10, 0);  // far too short for 4x4 RGB24
+  auto r = v4l2::ConvertFrame(*v4l2::FindPixelFormat(V4L2_PIX_FMT_RGB24), bytes, 4, 4, 12,
+                              "/dev/video7");
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.error().where, "/dev/video7");
+  EXPECT_NE(r.error().message.find("RGB3 frame"), std::string::npos) << r.error().message;
 }
 
 imaging::Stack ThreeFrameStack() {

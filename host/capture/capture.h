@@ -43,6 +43,9 @@ struct CameraInfo {
   int sensor_width_px = 0;      // full pixel array (0 when the backend cannot tell)
   int sensor_height_px = 0;
   std::vector<std::string> formats;  // pixel formats offered, as FourCC/libcamera names
+  // After Open(): what the backend could not fix or read back (a control the device lacks),
+  // one sentence each, so a run can record and log it; empty when everything is fixed.
+  std::vector<std::string> notes;
 };
 
 // Fixed capture settings: the booth never lets the camera choose.  Auto exposure, auto gain
@@ -140,10 +143,22 @@ std::unique_ptr<Camera> MakeLibcameraCamera(std::string camera_id, StreamRequest
 //     darks, clamped to 0..65535, since light adds linearly.  A lit bit with no frame in the
 //     stack is kNotFound naming the bit; an unreachable controller is kDevice naming the
 //     socket.  Frames are read on first use and kept until Close().
-// Only the last "?control=" separates the socket, so a directory name with '?' still works.
+//   with ?control=SOCKET&trigger=controller: closed loop with the camera's trigger input
+//     wired to the controller, as a real triggered camera.  Capture() reads the controller's
+//     trigger count (`pulses=`) at the call, waits for the next rising edge, and renders the
+//     frame under the lamps lit *at that edge* (`trig_lit=`), not at the call or at the
+//     return; FrameMeta::sequence is the trigger count, exposure_start_us the edge's host time
+//     (`trig_ticks=`: the simulator runs on this machine's CLOCK_MONOTONIC), start_source
+//     "trigger".  An edge before request.not_before_us is discarded (stale_discarded); two
+//     edges between reads 1 ms apart is kDevice (the first edge's lamps are unknown); no edge
+//     within request.timeout_ms is kTimeout naming the socket.  `trigger=none` is the default.
+// Only the last "?control=" separates the options from the directory, so a directory name with
+// '?' still works; after it, options are '&'-separated (so the socket path cannot hold '&'),
+// and an unknown option is kInvalidArgument.
 struct SimCameraSpec {
   std::filesystem::path stack_dir;
   std::filesystem::path control_socket;  // empty = in-order replay
+  bool triggered = false;                // trigger=controller: wait for the controller's edge
 };
 // Splits the argument; kInvalidArgument (naming `arg`) for an empty directory or socket.
 Result<SimCameraSpec> ParseSimCameraSpec(const std::string& arg);

@@ -1,7 +1,10 @@
 #include "capture/pixel_convert.h"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 
 namespace impasto::capture {
@@ -39,26 +42,107 @@ void YccToRgb(int y, int cb, int cr, uint16_t* rgb) {
 Status CheckGeometry(size_t size, int width, int height, size_t stride_bytes,
                      size_t bytes_per_pixel, const char* format) {
   if (width <= 0 || height <= 0) {
-    return MakeError(ErrorCode::kInvalidArgument,
-                     "frame size " + std::to_string(width) + "x" + std::to_string(height) +
-                         " is not positive", format);
+    return MakeError(
+        ErrorCode::kInvalidArgument,
+        "frame size " + std::to_string(width) + "x" + std::to_string(height) + " is not positive",
+        format);
   }
   if (stride_bytes < static_cast<size_t>(width) * bytes_per_pixel) {
     return MakeError(ErrorCode::kInvalidArgument,
                      "stride " + std::to_string(stride_bytes) + " bytes is shorter than a row of " +
-                         std::to_string(width) + " pixels", format);
+                         std::to_string(width) + " pixels",
+                     format);
   }
   const size_t needed = stride_bytes * (static_cast<size_t>(height) - 1) +
                         static_cast<size_t>(width) * bytes_per_pixel;
   if (size < needed) {
-    return MakeError(ErrorCode::kOutOfRange,
-                     "buffer holds " + std::to_string(size) + " bytes, frame needs " +
-                         std::to_string(needed), format);
+    return MakeError(
+        ErrorCode::kOutOfRange,
+        "buffer holds " + std::to_string(size) + " bytes, frame needs " + std::to_string(needed),
+        format);
   }
   return OkStatus();
 }
 
+// OpenCV names a Bayer layout by the 2x2 tile that starts at pixel (1, 1), one row and one
+// column in, so V4L2's RGGB (tile at (0, 0)) is OpenCV's "BG" (see the imgproc docs'
+// "Bayer -> RGB" figure); the unit tests pin each mapping with a flat colour.
+int OpenCvBayerToRgbCode(BayerOrder order) {
+  switch (order) {
+    case BayerOrder::kRggb:
+      return cv::COLOR_BayerBG2RGB;
+    case BayerOrder::kGrbg:
+      return cv::COLOR_BayerGB2RGB;
+    case BayerOrder::kGbrg:
+      return cv::COLOR_BayerGR2RGB;
+    case BayerOrder::kBggr:
+      return cv::COLOR_BayerRG2RGB;
+  }
+  return cv::COLOR_BayerBG2RGB;
+}
+
+// The mosaic widened to 16 bits, one sample per pixel; a sample above full scale is an error
+// (the driver's format is not what it says, or the wrong bit depth was chosen).
+Result<cv::Mat> WidenMosaic(std::span<const uint8_t> data, int width, int height,
+                            size_t stride_bytes, int bits, const std::string& format) {
+  cv::Mat mosaic(height, width, CV_16UC1);
+  const uint32_t full_scale = (1u << bits) - 1u;
+  for (int y = 0; y < height; ++y) {
+    const uint8_t* src = data.data() + stride_bytes * static_cast<size_t>(y);
+    uint16_t* dst = mosaic.ptr<uint16_t>(y);
+    for (int x = 0; x < width; ++x) {
+      uint32_t code =
+          bits == 8 ? src[x] : static_cast<uint32_t>(src[2 * x] | (src[2 * x + 1] << 8));
+      if (code > full_scale) {
+        return MakeError(ErrorCode::kOutOfRange,
+                         "pixel (" + std::to_string(x) + ", " + std::to_string(y) + ") holds " +
+                             std::to_string(code) + ", above the " + std::to_string(bits) +
+                             "-bit full scale " + std::to_string(full_scale),
+                         format);
+      }
+      dst[x] = WidenTo16(code, bits);
+    }
+  }
+  return mosaic;
+}
+
 }  // namespace
+
+uint16_t WidenTo16(uint32_t code, int bits) {
+  assert(bits >= 1 && bits <= 16);
+  // Repeat the code's bit pattern downwards until all 16 bits are filled.
+  uint32_t out = 0;
+  for (int shift = 16 - bits; shift > -bits; shift -= bits) {
+    out |= shift >= 0 ? code << shift : code >> -shift;
+  }
+  return static_cast<uint16_t>(out & 0xffffu);
+}
+
+Result<imaging::ImageU16> BayerToRgb16(std::span<const uint8_t> data, int width, int height,
+                                       size_t stride_bytes, BayerOrder order, int bits) {
+  const std::string format = "Bayer " + std::to_string(bits) + "-bit";
+  if (bits != 8 && bits != 10 && bits != 12 && bits != 16) {
+    return MakeError(ErrorCode::kUnsupported,
+                     std::to_string(bits) + " bits per sample (expected 8, 10, 12 or 16)", format);
+  }
+  const size_t bytes_per_sample = bits == 8 ? 1 : 2;
+  IMPASTO_RETURN_IF_ERROR(
+      CheckGeometry(data.size(), width, height, stride_bytes, bytes_per_sample, format.c_str()));
+  if (width % 2 != 0 || height % 2 != 0) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "frame size " + std::to_string(width) + "x" + std::to_string(height) +
+                         " is not whole 2x2 Bayer tiles",
+                     format);
+  }
+  IMPASTO_ASSIGN_OR_RETURN(cv::Mat mosaic,
+                           WidenMosaic(data, width, height, stride_bytes, bits, format));
+  imaging::ImageU16 out(width, height, 3);
+  // Demosaic straight into the output raster (interleaved RGB rows, no padding).
+  cv::Mat rgb(height, width, CV_16UC3, out.data());
+  cv::demosaicing(mosaic, rgb, OpenCvBayerToRgbCode(order));
+  assert(rgb.data == reinterpret_cast<uchar*>(out.data()));
+  return out;
+}
 
 Result<imaging::ImageU16> YuyvToRgb16(std::span<const uint8_t> data, int width, int height,
                                       size_t stride_bytes) {

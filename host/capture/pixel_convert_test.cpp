@@ -106,5 +106,89 @@ TEST(Rgb24ToRgb16, ScalesBy257AndSwapsBgr) {
   EXPECT_FALSE(Rgb24ToRgb16(data, 3, 1, 9, false).ok());  // 9 bytes needed, 6 given
 }
 
+// A mosaic of a flat colour (r, g, b) in `order`, `bits` per sample, row stride padded by
+// 4 bytes of 0xEE (which a correct converter never reads as samples).
+std::vector<uint8_t> FlatMosaic(BayerOrder order, int bits, int width, int height,
+                                size_t stride, std::array<uint32_t, 3> rgb) {
+  // Channel index (0 R, 1 G, 2 B) at (x % 2, y % 2) for each layout's top-left tile.
+  static constexpr int kTile[4][2][2] = {
+      {{0, 1}, {1, 2}},  // RGGB: row 0 R G, row 1 G B
+      {{1, 0}, {2, 1}},  // GRBG
+      {{1, 2}, {0, 1}},  // GBRG
+      {{2, 1}, {1, 0}},  // BGGR
+  };
+  const int layout = static_cast<int>(order);
+  std::vector<uint8_t> data(stride * height, 0xEE);
+  for (int y = 0; y < height; ++y)
+    for (int x = 0; x < width; ++x) {
+      const uint32_t v = rgb[kTile[layout][y % 2][x % 2]];
+      uint8_t* p = data.data() + stride * y + (bits == 8 ? x : 2 * x);
+      p[0] = static_cast<uint8_t>(v & 0xff);
+      if (bits != 8) p[1] = static_cast<uint8_t>(v >> 8);
+    }
+  return data;
+}
+
+TEST(WidenTo16, MapsZeroAndFullScaleExactlyAndStaysWithinOneCodeOfTheRatio) {
+  for (int bits : {8, 10, 12, 16}) {
+    const uint32_t full = (1u << bits) - 1;
+    EXPECT_EQ(WidenTo16(0, bits), 0) << bits;
+    EXPECT_EQ(WidenTo16(full, bits), 65535) << bits;
+    // Against the exact ratio v·65535/full: bit replication is within 1 code everywhere.
+    for (uint32_t v = 0; v <= full; v += (bits == 16 ? 257 : 1))
+      ASSERT_NEAR(WidenTo16(v, bits), v * 65535.0 / full, 1.0) << bits << "-bit code " << v;
+  }
+  EXPECT_EQ(WidenTo16(128, 8), 128 * 257);  // the same x·257 as Rgb24ToRgb16
+  EXPECT_EQ(WidenTo16(512, 10), (512 << 6) | (512 >> 4));
+}
+
+// A flat colour must demosaic to itself at every pixel (bilinear interpolation of a constant
+// is that constant), so a wrong layout mapping — R and B swapped, G sampled at R sites —
+// shows at once.  Tolerance 0: every interpolated value is a mean of equal codes.
+TEST(BayerToRgb16, FlatColourSurvivesEveryLayoutAndDepth) {
+  const std::array<uint32_t, 3> rgb8 = {40, 120, 200};
+  for (BayerOrder order : {BayerOrder::kRggb, BayerOrder::kGrbg, BayerOrder::kGbrg,
+                           BayerOrder::kBggr}) {
+    for (int bits : {8, 10, 12, 16}) {
+      const uint32_t full = (1u << bits) - 1;
+      std::array<uint32_t, 3> rgb;
+      for (int c = 0; c < 3; ++c) rgb[c] = rgb8[c] * full / 255;
+      const int width = 8, height = 6;
+      const size_t stride = width * (bits == 8 ? 1 : 2) + 4;
+      const auto data = FlatMosaic(order, bits, width, height, stride, rgb);
+      auto img = BayerToRgb16(data, width, height, stride, order, bits);
+      ASSERT_TRUE(img.ok()) << img.error().ToString();
+      ASSERT_EQ(img->channels(), 3);
+      for (int y = 0; y < height; ++y)
+        for (int x = 0; x < width; ++x)
+          for (int c = 0; c < 3; ++c)
+            ASSERT_EQ(img->at(x, y, c), WidenTo16(rgb[c], bits))
+                << "layout " << static_cast<int>(order) << ", " << bits << "-bit, pixel (" << x
+                << ", " << y << ") channel " << c;
+    }
+  }
+}
+
+TEST(BayerToRgb16, RefusesOddSizesCodesAboveFullScaleAndUnknownDepths) {
+  const std::vector<uint8_t> data(64, 0);
+  auto odd = BayerToRgb16(data, 3, 2, 3, BayerOrder::kRggb, 8);
+  ASSERT_FALSE(odd.ok());
+  EXPECT_NE(odd.error().message.find("2x2"), std::string::npos) << odd.error().ToString();
+  // 10-bit sample 0x0400 = 1024 > 1023 at pixel (1, 0).
+  std::vector<uint8_t> high(16, 0);
+  high[2] = 0x00;
+  high[3] = 0x04;
+  auto over = BayerToRgb16(high, 2, 2, 4, BayerOrder::kRggb, 10);
+  ASSERT_FALSE(over.ok());
+  EXPECT_EQ(over.error().code, ErrorCode::kOutOfRange);
+  EXPECT_NE(over.error().message.find("(1, 0)"), std::string::npos) << over.error().ToString();
+  auto depth = BayerToRgb16(data, 2, 2, 2, BayerOrder::kRggb, 14);
+  ASSERT_FALSE(depth.ok());
+  EXPECT_EQ(depth.error().code, ErrorCode::kUnsupported);
+  auto shortbuf = BayerToRgb16(data, 8, 8, 16, BayerOrder::kRggb, 16);  // needs 128 bytes
+  ASSERT_FALSE(shortbuf.ok());
+  EXPECT_EQ(shortbuf.error().code, ErrorCode::kOutOfRange);
+}
+
 }  // namespace
 }  // namespace impasto::capture

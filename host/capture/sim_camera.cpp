@@ -3,7 +3,9 @@
 // show.  A fake where no device can exist (CI, the demo); it goes through the same Camera
 // interface as the real backends so the daemon's capture loop is tested end to end without
 // hardware.  Replay cannot catch a sequencing bug (a job that lit AZ045 got a frame labelled
-// AZ090 and passed); the closed loop can, because the frame follows the lit lamps.
+// AZ090 and passed); the closed loop can, because the frame follows the lit lamps.  Its
+// triggered variant (`&trigger=controller`) is a camera whose trigger input is wired to the
+// controller: a capture waits for the next trigger edge and shows the lamps lit at that edge.
 #include <poll.h>
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -20,6 +22,7 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -32,7 +35,10 @@ namespace {
 constexpr const char* kControlKey = "?control=";
 // The controller's reply deadline when CaptureFrame() is given no timeout of its own.
 constexpr int kDefaultReplyTimeoutMs = 1000;
-constexpr size_t kMaxReplyBytes = 4096;  // a `get` line is ~200 bytes
+constexpr size_t kMaxReplyBytes = 4096;  // a `get` line is ~300 bytes
+// How often a triggered camera reads the trigger count while it waits: a step's settle and
+// trigger pulse last far longer, and one `get` costs ~0.1 ms of the simulator's loop.
+constexpr auto kTriggerPollPeriod = std::chrono::milliseconds(1);
 
 std::string MaskText(uint32_t mask) {
   char buf[16];
@@ -42,9 +48,9 @@ std::string MaskText(uint32_t mask) {
 
 // --- The controller's control socket ---------------------------------------------------
 
-// One `get` on its own connection, closed again at once: impasto-fw-sim serves one control
-// connection at a time (a new one replaces the old), so holding one open would cut off the
-// tests and tools that also query it.
+// One `get` on its own connection, closed again at once: impasto-fw-sim serves a few control
+// connections at a time (past that a new one replaces the oldest), so holding one open would
+// take a slot from the tests and tools that also query it.
 Result<std::string> AskGet(const std::filesystem::path& socket_path, int timeout_ms) {
   const std::string where = socket_path.string();
   sockaddr_un addr{};
@@ -105,31 +111,86 @@ Result<std::string> AskGet(const std::filesystem::path& socket_path, int timeout
   }
 }
 
-// The lit mask from a `get` line: `lit=` (physically lit), else `lamps=` (commanded) from a
-// simulator too old to report `lit`.
-Result<uint32_t> LitMask(const std::string& line, const std::string& where) {
+// A `get` line's NAME=VALUE fields; an "error: ..." answer is kDevice.
+Result<std::map<std::string, std::string>> GetFields(const std::string& line, const std::string& where) {
   if (line.rfind("error", 0) == 0) {
     return MakeError(ErrorCode::kDevice, "the lamp controller refused `get`: " + line, where);
   }
-  std::optional<std::string> lit, lamps;
+  std::map<std::string, std::string> fields;
   std::istringstream in(line);
   for (std::string field; in >> field;) {
-    if (field.rfind("lit=", 0) == 0) lit = field.substr(4);
-    if (field.rfind("lamps=", 0) == 0) lamps = field.substr(6);
+    const size_t eq = field.find('=');
+    if (eq != std::string::npos) fields[field.substr(0, eq)] = field.substr(eq + 1);
   }
-  const std::optional<std::string>& value = lit ? lit : lamps;
-  if (!value) {
+  return fields;
+}
+
+// An unsigned 32-bit field ("0x..." or decimal); kProtocol naming it when absent or malformed.
+Result<uint32_t> U32Field(const std::map<std::string, std::string>& fields, const std::string& name,
+                          const std::string& line, const std::string& where) {
+  const auto it = fields.find(name);
+  if (it == fields.end()) {
+    return MakeError(ErrorCode::kProtocol, "the answer to `get` has no " + name + "=: \"" + line + "\"", where);
+  }
+  const std::string& value = it->second;
+  errno = 0;
+  char* end = nullptr;
+  const unsigned long v = std::strtoul(value.c_str(), &end, 0);
+  if (value.empty() || *end != '\0' || errno != 0 || v > 0xFFFFFFFFul || value[0] == '-') {
+    return MakeError(ErrorCode::kProtocol, name + "=" + value + " is not a 32-bit number", where);
+  }
+  return static_cast<uint32_t>(v);
+}
+
+// The lit mask from a `get` line: `lit=` (physically lit), else `lamps=` (commanded) from a
+// simulator too old to report `lit`.
+Result<uint32_t> LitMask(const std::string& line, const std::string& where) {
+  IMPASTO_ASSIGN_OR_RETURN(const auto fields, GetFields(line, where));
+  const char* name = fields.count("lit") ? "lit" : fields.count("lamps") ? "lamps" : nullptr;
+  if (name == nullptr) {
     return MakeError(ErrorCode::kProtocol, "the answer to `get` has neither lit= nor lamps=: \"" + line + "\"",
                      where);
   }
-  errno = 0;
-  char* end = nullptr;
-  const unsigned long mask = std::strtoul(value->c_str(), &end, 0);
-  if (value->empty() || *end != '\0' || errno != 0 || mask > 0xFFFFFFFFul || (*value)[0] == '-') {
+  auto mask = U32Field(fields, name, line, where);
+  if (!mask.ok()) {
     return MakeError(ErrorCode::kProtocol,
-                     std::string(lit ? "lit=" : "lamps=") + *value + " is not a lamp mask", where);
+                     std::string(name) + "=" + fields.at(name) + " is not a lamp mask", where);
   }
-  return static_cast<uint32_t>(mask);
+  return *mask;
+}
+
+// The controller's trigger output as a camera on it sees it: how many rising edges so far,
+// the lamps lit at the last one and its tick (`pulses=`, `trig_lit=`, `trig_ticks=`).
+struct TriggerState {
+  uint32_t pulses = 0;
+  uint32_t lit_mask = 0;
+  uint32_t edge_ticks = 0;
+  int64_t read_us = 0;  // host steady clock when the answer arrived
+};
+
+Result<TriggerState> ReadTrigger(const std::filesystem::path& socket_path, int timeout_ms) {
+  const std::string where = socket_path.string();
+  IMPASTO_ASSIGN_OR_RETURN(const std::string line, AskGet(socket_path, timeout_ms));
+  TriggerState t;
+  t.read_us = SteadyNowUs();
+  IMPASTO_ASSIGN_OR_RETURN(const auto fields, GetFields(line, where));
+  if (!fields.count("trig_lit")) {
+    return MakeError(ErrorCode::kProtocol,
+                     "the lamp controller does not report trig_lit= (a simulator older than the "
+                     "triggered camera): \"" + line + "\"",
+                     where);
+  }
+  IMPASTO_ASSIGN_OR_RETURN(t.pulses, U32Field(fields, "pulses", line, where));
+  IMPASTO_ASSIGN_OR_RETURN(t.lit_mask, U32Field(fields, "trig_lit", line, where));
+  IMPASTO_ASSIGN_OR_RETURN(t.edge_ticks, U32Field(fields, "trig_ticks", line, where));
+  return t;
+}
+
+// The host time of a simulator tick: impasto-fw-sim's ticks are CLOCK_MONOTONIC
+// microseconds cut to 32 bits, the clock of SteadyNowUs() on Linux (capture.h), and it runs
+// on this machine, so the tick's age is the low 32 bits' difference.
+int64_t SimTicksToHostUs(uint32_t ticks, int64_t now_us) {
+  return now_us - static_cast<int64_t>(static_cast<uint32_t>(static_cast<uint64_t>(now_us)) - ticks);
 }
 
 // --- The two cameras -------------------------------------------------------------------
@@ -248,22 +309,84 @@ class ClosedLoopCamera final : public Camera {
     return SimInfo(spec_.stack_dir, open_ ? &dark_ : nullptr);
   }
 
-  // The lamps lit at the moment of the `get` decide the frame.
+  // Free-running: the lamps lit at the moment of the `get` decide the frame.  Triggered: the
+  // lamps lit at the first trigger edge after the call.
   Result<Frame> Capture(const FrameRequest& request) override {
-    IMPASTO_ASSIGN_OR_RETURN(imaging::ImageU16 image, NextImage(request.timeout_ms));
-    Frame f;
-    f.image = std::move(image);
-    return f;
-  }
-
-  Result<imaging::ImageU16> NextImage(int timeout_ms) {
     if (!open_) {
       return MakeError(ErrorCode::kInvalidArgument, "camera is not open", spec_.stack_dir.string());
     }
-    const std::string socket = spec_.control_socket.string();
-    IMPASTO_ASSIGN_OR_RETURN(const std::string line,
-                             AskGet(spec_.control_socket, timeout_ms > 0 ? timeout_ms : kDefaultReplyTimeoutMs));
-    IMPASTO_ASSIGN_OR_RETURN(const uint32_t mask, LitMask(line, socket));
+    const int timeout_ms = request.timeout_ms > 0 ? request.timeout_ms : kDefaultReplyTimeoutMs;
+    if (spec_.triggered) return CaptureAtTrigger(request, timeout_ms);
+    IMPASTO_ASSIGN_OR_RETURN(const std::string line, AskGet(spec_.control_socket, timeout_ms));
+    Frame f;
+    f.meta.exposure_start_us = SteadyNowUs();
+    f.meta.timestamp_us = f.meta.exposure_start_us;
+    f.meta.start_source = "render";
+    IMPASTO_ASSIGN_OR_RETURN(const uint32_t mask, LitMask(line, spec_.control_socket.string()));
+    IMPASTO_ASSIGN_OR_RETURN(f.image, Render(mask));
+    f.meta.sequence = static_cast<int64_t>(captures_++);
+    f.meta.pixel_format = f.image.channels() == 1 ? "Y16" : "RGB48";
+    return f;
+  }
+
+  void Close() override {
+    open_ = false;
+    frames_.clear();
+    dark_ = {};
+  }
+
+ private:
+  // Waits for the trigger count to move past its value at the call, as a camera armed for
+  // an external trigger waits for the edge.  An edge before request.not_before_us does not
+  // count (discarded as stale).  More than one edge between two reads is an error: the
+  // simulator keeps only the last edge's lamps, and the first edge's are what the frame saw.
+  Result<Frame> CaptureAtTrigger(const FrameRequest& request, int timeout_ms) {
+    const std::string where = spec_.control_socket.string();
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+    IMPASTO_ASSIGN_OR_RETURN(TriggerState armed, ReadTrigger(spec_.control_socket, timeout_ms));
+    int stale = 0;
+    for (;;) {
+      std::this_thread::sleep_for(kTriggerPollPeriod);
+      if (std::chrono::steady_clock::now() >= deadline) {
+        return MakeError(ErrorCode::kTimeout,
+                         "no trigger pulse within " + std::to_string(timeout_ms) +
+                             " ms (the trigger count stayed at " + std::to_string(armed.pulses) +
+                             "; " + std::to_string(stale) + " stale edge(s) discarded)",
+                         where);
+      }
+      // Each read has the controller's own reply deadline: a read cut short by the capture's
+      // deadline would report a mute controller instead of a missing trigger.
+      IMPASTO_ASSIGN_OR_RETURN(const TriggerState now,
+                               ReadTrigger(spec_.control_socket, std::min(timeout_ms, kDefaultReplyTimeoutMs)));
+      const uint32_t edges = now.pulses - armed.pulses;
+      if (edges == 0) continue;
+      if (edges > 1) {
+        return MakeError(ErrorCode::kDevice,
+                         std::to_string(edges) + " trigger pulses between two reads " +
+                             std::to_string(now.read_us - armed.read_us) +
+                             " us apart: the lamps of the first are unknown",
+                         where);
+      }
+      const int64_t edge_us = SimTicksToHostUs(now.edge_ticks, now.read_us);
+      if (request.not_before_us >= 0 && edge_us < request.not_before_us) {
+        ++stale;  // an edge the request says is too early for this frame
+        armed = now;
+        continue;
+      }
+      Frame f;
+      IMPASTO_ASSIGN_OR_RETURN(f.image, Render(now.lit_mask));
+      f.meta.sequence = now.pulses;
+      f.meta.exposure_start_us = edge_us;
+      f.meta.timestamp_us = now.read_us;
+      f.meta.start_source = "trigger";
+      f.meta.stale_discarded = stale;
+      f.meta.pixel_format = f.image.channels() == 1 ? "Y16" : "RGB48";
+      return f;
+    }
+  }
+
+  // The frame the lamps in `mask` give.
+  Result<imaging::ImageU16> Render(uint32_t mask) {
     if (mask == 0) return dark_;
     std::vector<const imaging::ImageU16*> lit;
     for (int bit = 0; bit < 32; ++bit) {
@@ -284,13 +407,6 @@ class ClosedLoopCamera final : public Camera {
     return out;
   }
 
-  void Close() override {
-    open_ = false;
-    frames_.clear();
-    dark_ = {};
-  }
-
- private:
   static imaging::ImageU16 Replicate(const imaging::ImageU16& grey, int channels) {
     imaging::ImageU16 out(grey.width(), grey.height(), channels);
     for (size_t p = 0; p < grey.pixel_count(); ++p)
@@ -333,6 +449,7 @@ class ClosedLoopCamera final : public Camera {
   SimCameraSpec spec_;
   imaging::ImageU16 dark_;  // the stack's dark, or its black level; the shape of every frame
   std::map<int, imaging::ImageU16> frames_;  // by controller lamp bit, read on first use
+  uint64_t captures_ = 0;
   bool open_ = false;
 };
 
@@ -356,9 +473,25 @@ Result<SimCameraSpec> ParseSimCameraSpec(const std::string& arg) {
   const size_t q = arg.rfind(kControlKey);
   spec.stack_dir = arg.substr(0, q);
   if (q != std::string::npos) {
-    spec.control_socket = arg.substr(q + std::strlen(kControlKey));
+    // control=SOCKET, then &KEY=VALUE options (the socket's path cannot hold a '&').
+    std::string rest = arg.substr(q + std::strlen(kControlKey));
+    const size_t amp = rest.find('&');
+    spec.control_socket = rest.substr(0, amp);
     if (spec.control_socket.empty()) {
       return MakeError(ErrorCode::kInvalidArgument, "\"?control=\" names no control socket", arg);
+    }
+    rest = amp == std::string::npos ? "" : rest.substr(amp + 1);
+    for (std::string option; !rest.empty();) {
+      const size_t next = rest.find('&');
+      option = rest.substr(0, next);
+      rest = next == std::string::npos ? "" : rest.substr(next + 1);
+      if (option == "trigger=controller") spec.triggered = true;
+      else if (option == "trigger=none") spec.triggered = false;
+      else {
+        return MakeError(ErrorCode::kInvalidArgument,
+                         "unknown sim camera option \"" + option + "\" (trigger=controller or trigger=none)",
+                         arg);
+      }
     }
   }
   if (spec.stack_dir.empty()) {

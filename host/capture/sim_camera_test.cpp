@@ -328,6 +328,137 @@ TEST_F(ClosedLoopSimCamera, AnswerWithoutALampMaskIsAProtocolError) {
   EXPECT_NE(frame.error().message.find("lit=banana"), std::string::npos) << frame.error().message;
 }
 
+// A `get` line of a simulator with a camera on its trigger output: `pulses` edges so far, the
+// last with `trig_lit` lit at tick `trig_ticks`; `lit` is what is lit now.
+std::string TriggerLine(unsigned lit, unsigned pulses, unsigned trig_lit, uint32_t trig_ticks) {
+  char buf[320];
+  std::snprintf(buf, sizeof buf,
+                "lamps=0x%03X trigger=0 door=0 state=2 reason=0 pulses=%u writes=3 relay=1 "
+                "current=6250 stuck=0x000 hung=0 drop=0 dup=0 reorder=0 corrupt=0 lit=0x%03X "
+                "power=1 tx_dropped=0 trig_lit=0x%03X trig_ticks=%u xsync_skip=0",
+                lit, pulses, lit, trig_lit, trig_ticks);
+  return buf;
+}
+
+uint32_t TicksAt(int64_t host_us) { return static_cast<uint32_t>(static_cast<uint64_t>(host_us)); }
+
+class TriggeredSimCamera : public ClosedLoopSimCamera {
+ protected:
+  std::unique_ptr<Camera> OpenTriggered(const std::string& reply) {
+    controller_.SetReply(reply);
+    auto cam = MakeSimCamera(Spec() + "&trigger=controller");
+    Status s = cam->Open();
+    EXPECT_TRUE(s.ok()) << s.error().ToString();
+    return cam;
+  }
+  // Polls until the camera has read the controller `n` times (it is waiting), 5 s at most.
+  bool WaitForGets(int n) {
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (controller_.gets() < n) {
+      if (std::chrono::steady_clock::now() > end) return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    return true;
+  }
+};
+
+// Lamp bit 0 is lit at the call, bit 1 at the trigger edge, bit 3 when the camera reads the
+// edge: only bit 1's frame is right.  A free-running closed loop would give bit 0's (or 3's),
+// and an edge that had already fired before the call (pulses 7, bit 2) must not count.
+TEST_F(TriggeredSimCamera, RendersTheLampsLitAtTheTriggerNotAtTheCall) {
+  auto cam = OpenTriggered(TriggerLine(0x001, 7, 0x004, TicksAt(SteadyNowUs() - 50000)));
+  const int64_t t_call = SteadyNowUs();
+  Result<Frame> frame = MakeError(ErrorCode::kInternal, "not run");
+  std::thread capture([&] {
+    FrameRequest r;
+    r.timeout_ms = 5000;
+    frame = cam->Capture(r);
+  });
+  ASSERT_TRUE(WaitForGets(3)) << "the camera does not poll the trigger count";
+  const int64_t t_edge = SteadyNowUs();
+  controller_.SetReply(TriggerLine(0x008, 8, 0x002, TicksAt(t_edge)));
+  capture.join();
+  ASSERT_TRUE(frame.ok()) << frame.error().ToString();
+  EXPECT_EQ(Diff(frame->image, stack_.frames[1].image), "");
+  EXPECT_EQ(frame->meta.sequence, 8);
+  EXPECT_EQ(frame->meta.start_source, "trigger");
+  // The edge's host time comes back from its 32-bit tick exactly (same clock, same host).
+  EXPECT_EQ(frame->meta.exposure_start_us, t_edge);
+  EXPECT_GT(frame->meta.exposure_start_us, t_call);
+}
+
+TEST_F(TriggeredSimCamera, NoTriggerWithinTheTimeoutIsATimeoutNamingTheSocket) {
+  auto cam = OpenTriggered(TriggerLine(0x001, 3, 0x001, 0));
+  FrameRequest r;
+  r.timeout_ms = 150;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto frame = cam->Capture(r);
+  ASSERT_FALSE(frame.ok());
+  EXPECT_EQ(frame.error().code, ErrorCode::kTimeout);
+  EXPECT_EQ(frame.error().where, socket_path().string());
+  EXPECT_NE(frame.error().message.find("no trigger pulse"), std::string::npos) << frame.error().message;
+  // Not before the timeout; 5 s is a bound for a loaded machine, not a measurement.
+  EXPECT_GE(std::chrono::steady_clock::now() - t0, std::chrono::milliseconds(150));
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+}
+
+TEST_F(TriggeredSimCamera, AnEdgeBeforeNotBeforeIsDiscardedAsStale) {
+  auto cam = OpenTriggered(TriggerLine(0x000, 1, 0x000, 0));
+  Result<Frame> frame = MakeError(ErrorCode::kInternal, "not run");
+  const int64_t not_before = SteadyNowUs();
+  std::thread capture([&] {
+    FrameRequest r;
+    r.timeout_ms = 300;
+    r.not_before_us = not_before;
+    frame = cam->Capture(r);
+  });
+  ASSERT_TRUE(WaitForGets(2));
+  controller_.SetReply(TriggerLine(0x001, 2, 0x001, TicksAt(not_before - 20000)));  // 20 ms early
+  capture.join();
+  ASSERT_FALSE(frame.ok());
+  EXPECT_EQ(frame.error().code, ErrorCode::kTimeout);
+  EXPECT_NE(frame.error().message.find("1 stale edge"), std::string::npos) << frame.error().message;
+}
+
+TEST_F(TriggeredSimCamera, TwoEdgesBetweenReadsIsAnErrorNotAGuess) {
+  auto cam = OpenTriggered(TriggerLine(0x000, 4, 0x000, 0));
+  Result<Frame> frame = MakeError(ErrorCode::kInternal, "not run");
+  std::thread capture([&] {
+    FrameRequest r;
+    r.timeout_ms = 5000;
+    frame = cam->Capture(r);
+  });
+  ASSERT_TRUE(WaitForGets(2));
+  controller_.SetReply(TriggerLine(0x002, 6, 0x002, TicksAt(SteadyNowUs())));
+  capture.join();
+  ASSERT_FALSE(frame.ok());
+  EXPECT_EQ(frame.error().code, ErrorCode::kDevice);
+  EXPECT_NE(frame.error().message.find("2 trigger pulses"), std::string::npos) << frame.error().message;
+}
+
+TEST_F(TriggeredSimCamera, SimulatorWithoutTriggerFieldsIsAProtocolError) {
+  auto cam = OpenTriggered(GetLine(0x001, 0x001));
+  auto frame = cam->CaptureFrame(500);
+  ASSERT_FALSE(frame.ok());
+  EXPECT_EQ(frame.error().code, ErrorCode::kProtocol);
+  EXPECT_NE(frame.error().message.find("trig_lit"), std::string::npos) << frame.error().message;
+}
+
+TEST(SimCameraSpec, TriggerOptionFollowsTheSocketAndUnknownOptionsAreRefused) {
+  auto spec = ParseSimCameraSpec("/srv/st?ck?control=/run/fw.sock&trigger=controller");
+  ASSERT_TRUE(spec.ok()) << spec.error().ToString();
+  EXPECT_EQ(spec->stack_dir, "/srv/st?ck");
+  EXPECT_EQ(spec->control_socket, "/run/fw.sock");
+  EXPECT_TRUE(spec->triggered);
+  auto plain = ParseSimCameraSpec("/srv/stack?control=/run/fw.sock");
+  ASSERT_TRUE(plain.ok());
+  EXPECT_FALSE(plain->triggered);
+  auto bad = ParseSimCameraSpec("/srv/stack?control=/run/fw.sock&trigger=host");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_EQ(bad.error().code, ErrorCode::kInvalidArgument);
+  EXPECT_NE(bad.error().message.find("trigger=host"), std::string::npos) << bad.error().message;
+}
+
 TEST(SimCameraSpec, ControlSuffixSplitsOffTheSocket) {
   auto spec = ParseSimCameraSpec("/srv/stack?control=/run/fw.sock");
   ASSERT_TRUE(spec.ok());

@@ -37,7 +37,8 @@ void board_set_lamps(uint16_t mask) {
 /* The edges the current camera model produces after a trigger edge: offsets from the edge
  * and levels, in order. */
 static int XsyncEdges(uint32_t offset_us[2], bool closed[2]) {
-  if (g_pins.xsync_mode == POSIX_XSYNC_NEVER || g_pins.xsync_mode == POSIX_XSYNC_STUCK) {
+  if (g_pins.xsync_mode == POSIX_XSYNC_NEVER || g_pins.xsync_mode == POSIX_XSYNC_STUCK ||
+      g_pins.trigger_missed) {
     return 0;
   }
   offset_us[0] = g_pins.xsync_delay_us;
@@ -77,6 +78,9 @@ void board_set_trigger(bool active) {
     g_pins.trigger_seen = true;
     g_pins.xsync_popped = 0;
     g_pins.trigger_pulses++;
+    g_pins.trigger_lit_mask = posix_lit_mask(now);
+    g_pins.trigger_missed = g_pins.xsync_skip > 0;
+    if (g_pins.trigger_missed) g_pins.xsync_skip--;
   }
   g_pins.trigger = active;
 }
@@ -91,7 +95,7 @@ bool board_xsync_active(void) {
     case POSIX_XSYNC_NORELEASE:
       break;
   }
-  if (!g_pins.trigger_seen) return false;
+  if (!g_pins.trigger_seen || g_pins.trigger_missed) return false;
   uint32_t since = board_now_ticks() - g_pins.trigger_rise_ticks;
   if (since < g_pins.xsync_delay_us) return false;
   return g_pins.xsync_mode == POSIX_XSYNC_NORELEASE ||

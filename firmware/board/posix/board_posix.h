@@ -40,6 +40,14 @@ typedef struct {
   uint32_t xsync_len_us;
   uint32_t trigger_rise_ticks;
   bool trigger_seen;
+  /* What a camera on the trigger input saw at the last rising edge: the lamps physically
+   * lit at that instant (`trig_lit=` in `get`), so a simulated triggered camera renders the
+   * frame of the edge, not of the moment it asks. */
+  uint16_t trigger_lit_mask;
+  /* `xsync skip N`: the next N trigger edges produce no contact at all (a camera that
+   * missed them), after which the mode above applies again. */
+  uint32_t xsync_skip;
+  bool trigger_missed; /* the current trigger edge is one of those skipped */
   uint8_t xsync_popped;     /* edges of the current trigger already popped */
   board_edge xsync_carry[4]; /* due but unpopped edges of earlier triggers, oldest first */
   uint8_t xsync_carry_len;

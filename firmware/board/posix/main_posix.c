@@ -5,13 +5,16 @@
  * path ("pty /dev/pts/N") are printed on stdout.  --persist keeps the memory that survives
  * a reset (BKPSRAM on the board) in FILE across runs, as a backup battery would.
  * The link socket carries the wire protocol (one host at a time; a new connection replaces
- * the old one).  The control socket takes one text command per line and answers one line,
+ * the old one).  The control socket serves up to CONTROL_CONNS connections at once (a test
+ * and a simulated camera polling `get` must not cut each other off; past that the oldest
+ * is closed).  Each takes one text command per line and answers one line,
  * "ok", "error: ..." or, for get, the fields below:
  *   get                      the pins and the core's state, one line (below)
  *   door open|closed         the door interlock
  *   xsync DELAY_US [LEN_US]  the contact closes DELAY_US after each trigger edge and
  *                            releases LEN_US later (default 2000, 50000)
  *   xsync never|stuck|norelease  no contact / always closed, no edges / closes, never opens
+ *   xsync skip N             the next N trigger edges get no contact (then as before)
  *   current MA_PER_LAMP      the current each lit lamp draws (default 6250)
  *   stuck LAMP|none          LAMP (0-8) lit whatever the mask while the relay is on (a
  *                            shorted MOSFET); repeat for more; none clears them all
@@ -25,11 +28,13 @@
  *   quit
  * "get" prints: lamps=0xNNN trigger=B door=B state=N reason=N pulses=N writes=N relay=B
  *   current=MA stuck=0xNNN hung=B drop=N dup=N reorder=N corrupt=N lit=0xNNN power=B
- *   tx_dropped=N
+ *   tx_dropped=N trig_lit=0xNNN trig_ticks=N xsync_skip=N
  * (lamps: commanded; lit: physically lit; relay: the master lamp power now; power: whether
  * the core enables it; reason: the latched shutdown reason; pulses: trigger pulses;
  * writes: lamp writes; drop..corrupt: faults injected so far; tx_dropped: frames the host's
- * socket had no room for.) */
+ * socket had no room for; trig_lit: the lamps lit at the last trigger rising edge, at tick
+ * trig_ticks (the board clock: CLOCK_MONOTONIC microseconds, wrapping at 2^32); xsync_skip:
+ * trigger edges still to be missed.) */
 #define _XOPEN_SOURCE 700
 #define _DEFAULT_SOURCE
 #include <arpa/inet.h>
@@ -65,7 +70,7 @@ static int ListenUnix(const char* path) {
   if (fd < 0 || strlen(path) + 4 >= sizeof addr.sun_path) return -1;
   snprintf(addr.sun_path, sizeof addr.sun_path, "%s.tmp", path);
   unlink(addr.sun_path);
-  if (bind(fd, (struct sockaddr*)&addr, sizeof addr) != 0 || listen(fd, 2) != 0) return -1;
+  if (bind(fd, (struct sockaddr*)&addr, sizeof addr) != 0 || listen(fd, 8) != 0) return -1;
   if (rename(addr.sun_path, path) != 0) return -1;
   return fd;
 }
@@ -118,7 +123,9 @@ typedef struct {
   char line[128];
   size_t len;
   bool overlong;
+  uint32_t accepted; /* order of acceptance: the oldest goes when all are in use */
 } control_conn;
+#define CONTROL_CONNS 4
 
 /* Returns false when the peer has gone. */
 static bool ServiceControl(control_conn* cc, posix_sim* sim) {
@@ -183,16 +190,19 @@ int main(int argc, char** argv) {
     fprintf(stderr, "impasto-fw-sim: cannot open control socket %s\n", control);
     return 1;
   }
-  control_conn cc = {.fd = -1};
+  control_conn cc[CONTROL_CONNS];
+  for (int k = 0; k < CONTROL_CONNS; k++) cc[k] = (control_conn){.fd = -1};
+  uint32_t accepted = 0;
   static fw_core core; /* static: the same no-heap, fixed-RAM layout as on the MCU */
   posix_sim sim = {.core = &core};
   posix_persist_load(persist);
   fw_core_init(&core, IMPASTO_BOARD_POSIX, (uint8_t)reset_cause, board_now_ticks());
   uint32_t last_save_ticks = board_now_ticks();
   while (!g_stop && !sim.quit) {
-    struct pollfd fds[4];
+    struct pollfd fds[3 + CONTROL_CONNS];
     int n = 0;
-    int i_link_listen = -1, i_link = -1, i_ctl_listen = -1, i_ctl = -1;
+    int i_link_listen = -1, i_link = -1, i_ctl_listen = -1;
+    int i_ctl[CONTROL_CONNS];
     /* A hung core reads nothing: the host's bytes wait in the kernel's socket buffer (and
      * a hang-up is noticed after the hang, not spun on). */
     short link_events =
@@ -206,7 +216,10 @@ int main(int argc, char** argv) {
     WATCH(link_listen, i_link_listen, POLLIN);
     WATCH(link_fd, i_link, link_events);
     WATCH(control_listen, i_ctl_listen, POLLIN);
-    WATCH(cc.fd, i_ctl, POLLIN);
+    for (int k = 0; k < CONTROL_CONNS; k++) {
+      i_ctl[k] = -1;
+      WATCH(cc[k].fd, i_ctl[k], POLLIN);
+    }
 #undef WATCH
     /* 1 ms: the sim's scheduling granularity (the MCU loop spins much faster). */
     if (poll(fds, (nfds_t)n, 1) < 0) continue;
@@ -233,15 +246,25 @@ int main(int argc, char** argv) {
     if (i_ctl_listen >= 0 && (fds[i_ctl_listen].revents & POLLIN)) {
       int fd = accept(control_listen, NULL, NULL);
       if (fd >= 0) {
-        if (cc.fd >= 0) close(cc.fd);
-        cc = (control_conn){.fd = fd};
-        i_ctl = -1;
+        int slot = 0; /* a free one, else the oldest */
+        for (int k = 0; k < CONTROL_CONNS; k++) {
+          if (cc[k].fd < 0) {
+            slot = k;
+            break;
+          }
+          if (cc[k].accepted - cc[slot].accepted > 0x80000000u) slot = k;
+        }
+        if (cc[slot].fd >= 0) close(cc[slot].fd);
+        cc[slot] = (control_conn){.fd = fd, .accepted = accepted++};
+        i_ctl[slot] = -1; /* its revents were the old connection's */
       }
     }
-    if (i_ctl >= 0 && (fds[i_ctl].revents & (POLLIN | POLLHUP | POLLERR)) &&
-        !ServiceControl(&cc, &sim)) {
-      close(cc.fd);
-      cc.fd = -1;
+    for (int k = 0; k < CONTROL_CONNS; k++) {
+      if (i_ctl[k] >= 0 && (fds[i_ctl[k]].revents & (POLLIN | POLLHUP | POLLERR)) &&
+          !ServiceControl(&cc[k], &sim)) {
+        close(cc[k].fd);
+        cc[k].fd = -1;
+      }
     }
     now = board_now_ticks();
     posix_sim_step(&sim, now);

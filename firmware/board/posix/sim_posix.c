@@ -60,13 +60,14 @@ static void Get(posix_sim* s, uint32_t now, char* reply, size_t cap) {
   snprintf(reply, cap,
            "lamps=0x%03x trigger=%d door=%d state=%d reason=%d pulses=%u writes=%u relay=%d "
            "current=%u stuck=0x%03x hung=%d drop=%u dup=%u reorder=%u corrupt=%u lit=0x%03x "
-           "power=%d tx_dropped=%u\n",
+           "power=%d tx_dropped=%u trig_lit=0x%03x trig_ticks=%u xsync_skip=%u\n",
            g_pins.lamps, g_pins.trigger, g_pins.door_open, (int)fw_core_state(c),
            c->shutdown_reason, g_pins.trigger_pulses, g_pins.lamp_writes,
            posix_relay_on(now), board_lamp_current_ma(), g_pins.stuck_mask, s->hung,
            posix_link_injected(POSIX_FAULT_DROP), posix_link_injected(POSIX_FAULT_DUP),
            posix_link_injected(POSIX_FAULT_REORDER), posix_link_injected(POSIX_FAULT_CORRUPT),
-           posix_lit_mask(now), fw_core_lamp_power(c), g_pins.tx_dropped);
+           posix_lit_mask(now), fw_core_lamp_power(c), g_pins.tx_dropped,
+           g_pins.trigger_lit_mask, g_pins.trigger_rise_ticks, g_pins.xsync_skip);
 }
 
 /* Returns NULL when done, else the error text. */
@@ -77,11 +78,16 @@ static const char* Xsync(char** arg, int n) {
     g_pins.xsync_mode = POSIX_XSYNC_STUCK;
   } else if (n == 2 && strcmp(arg[1], "norelease") == 0) {
     g_pins.xsync_mode = POSIX_XSYNC_NORELEASE;
+  } else if (n >= 2 && strcmp(arg[1], "skip") == 0) {
+    /* Not a mode: the next N edges are missed, then the mode in force applies again. */
+    uint32_t count;
+    if (n != 3 || !ParseU32(arg[2], 1000u, &count)) return "xsync skip takes N (0-1000)";
+    g_pins.xsync_skip = count;
   } else {
     uint32_t delay_us, len_us = g_pins.xsync_len_us;
     if (n < 2 || n > 3 || !ParseU32(arg[1], MAX_XSYNC_US, &delay_us) ||
         (n == 3 && !ParseU32(arg[2], MAX_XSYNC_US, &len_us))) {
-      return "xsync takes never, stuck, norelease or DELAY_US [LEN_US] (0-10000000)";
+      return "xsync takes never, stuck, norelease, skip N or DELAY_US [LEN_US] (0-10000000)";
     }
     g_pins.xsync_mode = POSIX_XSYNC_NORMAL;
     g_pins.xsync_delay_us = delay_us;
