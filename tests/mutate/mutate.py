@@ -72,9 +72,9 @@ def configure(src: Path, build: Path):
                    check=True, stdout=subprocess.DEVNULL)
 
 
-def build_targets(build: Path, targets, jobs):
+def build_targets(build: Path, targets, jobs, timeout_s=BUILD_TIMEOUT_S):
     r = subprocess.run(["ninja", "-C", str(build), f"-j{jobs}", *targets], capture_output=True,
-                       text=True, timeout=BUILD_TIMEOUT_S)
+                       text=True, timeout=timeout_s)
     return r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
 
 
@@ -138,7 +138,8 @@ def main():
     suites = sorted({m["suite"] for m in chosen})
     targets = sorted({t for s in suites for t in SUITES[s]["targets"]})
     log(f"baseline: building {' '.join(targets)}")
-    ok, out = build_targets(build, targets, args.jobs)
+    # The first build of the copy is a full one (the daemon's suite needs most libraries).
+    ok, out = build_targets(build, targets, args.jobs, timeout_s=None)
     if not ok:
         print(out)
         log("the unmutated tree does not build")
