@@ -99,4 +99,20 @@ Result<Bundle> LoadBundle(const std::filesystem::path& dir_or_root);
 // illuminant and geometry.  Errors name the frame whose lamp is missing or whose size differs.
 Status ApplyBundle(const Bundle& bundle, imaging::Stack* stack);
 
+// The white frame ApplyBundle gives a stack for bundle lamp `lamp`: the board with the
+// bundle's dark added back (calibrate white stores it dark-subtracted, the estimator
+// subtracts the capture's dark itself), rounded and clamped to 16-bit codes.  One lamp at a
+// time, so a capture can convert each lamp's board as that lamp's frame arrives.  Errors name
+// the lamp: out of range, or a bundle without white frames.
+Result<imaging::ImageU16> StackWhiteFrame(const Bundle& bundle, size_t lamp);
+
+// ApplyBundle for a stack whose white frames were already converted (StackWhiteFrame of each
+// frame's lamp, in the frames' order): they are checked against the frames and moved in, not
+// converted again; everything else is ApplyBundle's.  `bundle.white` may already be released
+// (empty) then.  `dark`, when given, is the capture's own dark frame: it becomes the stack's
+// instead of the bundle's, which is then not converted.  Empty `white` and no `dark`: plain
+// ApplyBundle.
+Status ApplyBundle(const Bundle& bundle, imaging::Stack* stack, std::vector<imaging::ImageU16> white,
+                   std::optional<imaging::ImageU16> dark = std::nullopt);
+
 }  // namespace impasto::calib

@@ -24,7 +24,29 @@ imaging::ImageU16 ToU16(const imaging::ImageF& f, const imaging::ImageF* add = n
 
 }  // namespace
 
-Status ApplyBundle(const Bundle& b, imaging::Stack* stack) {
+Result<imaging::ImageU16> StackWhiteFrame(const Bundle& b, size_t lamp) {
+  const std::string tag = " (calibration " + b.version_id + ")";
+  if (lamp >= b.white.size()) {
+    return MakeError(ErrorCode::kOutOfRange,
+                     "no white frame for lamp index " + std::to_string(lamp) + ": the bundle has " +
+                         std::to_string(b.white.size()) + tag,
+                     b.dir.string());
+  }
+  const imaging::ImageF& wf = b.white[lamp];
+  const std::string name = lamp < b.lamps.size() ? b.lamps[lamp].name : std::to_string(lamp);
+  // ToU16 reads the dark at the white's pixel: a dark of another size would be read past.
+  if (b.dark && (!b.dark->SameSize(wf) || (b.dark->channels() != 1 && b.dark->channels() != wf.channels()))) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "the dark frame's size or channels differ from white frame " + name + "'s" + tag,
+                     b.dir.string());
+  }
+  return ToU16(wf, b.dark ? &*b.dark : nullptr);
+}
+
+Status ApplyBundle(const Bundle& b, imaging::Stack* stack) { return ApplyBundle(b, stack, {}); }
+
+Status ApplyBundle(const Bundle& b, imaging::Stack* stack, std::vector<imaging::ImageU16> prepared,
+                   std::optional<imaging::ImageU16> own_dark) {
   if (stack->frames.empty()) return MakeError(ErrorCode::kInvalidArgument, "the stack has no frames", stack->source);
   const std::string tag = " (calibration " + b.version_id + ")";
   // Lamp matching: by name; by order only when no frame's lamp name is in the bundle and the
@@ -58,20 +80,40 @@ Status ApplyBundle(const Bundle& b, imaging::Stack* stack) {
     return OkStatus();
   };
   if (b.dark) IMPASTO_RETURN_IF_ERROR(check_size(*b.dark, "the dark frame"));
-  if (b.dark && b.dark->channels() != 1 && !b.white.empty() &&
-      b.dark->channels() != b.white.front().channels()) {
+  const int white_channels = !b.white.empty() ? b.white.front().channels()
+                             : !prepared.empty() ? prepared.front().channels() : 0;
+  if (b.dark && b.dark->channels() != 1 && white_channels != 0 && b.dark->channels() != white_channels) {
     return MakeError(ErrorCode::kInvalidArgument, "the dark frame's channels differ from the white frames'" + tag,
                      b.dir.string());
   }
   std::vector<imaging::ImageU16> white;
-  if (!b.white.empty()) {
+  if (!prepared.empty()) {
+    // Converted as the frames arrived (StackWhiteFrame): checked here as the converted ones are.
+    if (prepared.size() != match.size()) {
+      return MakeError(ErrorCode::kInvalidArgument,
+                       std::to_string(prepared.size()) + " prepared white frames for " +
+                           std::to_string(match.size()) + " frames" + tag,
+                       stack->source);
+    }
+    for (size_t i = 0; i < prepared.size(); ++i) {
+      if (prepared[i].width() != w || prepared[i].height() != h) {
+        return MakeError(ErrorCode::kInvalidArgument,
+                         "white frame " + b.lamps[static_cast<size_t>(match[i])].name + " is " +
+                             std::to_string(prepared[i].width()) + "x" + std::to_string(prepared[i].height()) +
+                             ", the frames " + std::to_string(w) + "x" + std::to_string(h) + tag,
+                         stack->frames[i].file);
+      }
+    }
+    white = std::move(prepared);
+  } else if (!b.white.empty()) {
     for (size_t i = 0; i < match.size(); ++i) {
       const auto& wf = b.white[static_cast<size_t>(match[i])];
       IMPASTO_RETURN_IF_ERROR(check_size(wf, "white frame " + b.lamps[static_cast<size_t>(match[i])].name));
       // calibrate white stores the board dark-subtracted (white.h: WhiteSet::mean), but a
       // stack's white frames are raw captures from which the estimator subtracts the dark
       // frame itself (eqs 3, 6): the dark goes back on, or it would be subtracted twice.
-      white.push_back(ToU16(wf, b.dark ? &*b.dark : nullptr));
+      IMPASTO_ASSIGN_OR_RETURN(imaging::ImageU16 codes, StackWhiteFrame(b, static_cast<size_t>(match[i])));
+      white.push_back(std::move(codes));
     }
   }
   // All checks passed: modify the stack.
@@ -81,7 +123,9 @@ Status ApplyBundle(const Bundle& b, imaging::Stack* stack) {
     stack->frames[i].lamp.position_mm = l.position_mm;
   }
   if (!white.empty()) stack->white = std::move(white);
-  if (b.dark) stack->dark = ToU16(*b.dark);
+  // A capture's own dark frame replaces the bundle's (a 24 MP conversion costs ~0.6 s).
+  if (own_dark) stack->dark = std::move(*own_dark);
+  else if (b.dark) stack->dark = ToU16(*b.dark);
   if (b.white_level) stack->white_level = *b.white_level;
   if (b.black_level) stack->black_level = *b.black_level;
   stack->white_reflectance = b.white_reflectance;

@@ -2,7 +2,7 @@
 # checks, job runner, event loop) and the `impastod` executable (docs/daemon.md).
 impasto_library(impasto_daemon
   SOURCES config.cpp journal.cpp spool.cpp dose_ledger.cpp frame_check.cpp job_runner.cpp
-          job_process.cpp daemon.cpp rig_link.cpp frame_store.cpp
+          job_process.cpp frame_pipeline.cpp daemon.cpp rig_link.cpp frame_store.cpp booth_gpio.cpp
   DEPS impasto_common impasto_imaging impasto_archive impasto_render impasto_estimator
        impasto_calib impasto_rig impasto_capture impasto_io nlohmann_json::nlohmann_json
        Threads::Threads)
@@ -10,6 +10,8 @@ impasto_library(impasto_daemon
 # Logging (spdlog behind log.h, so spdlog types stay inside the library) and --check-config.
 target_sources(impasto_daemon PRIVATE log.cpp check_config.cpp)
 target_link_libraries(impasto_daemon PRIVATE spdlog::spdlog)
+# Hardware-timed steps (camera_trigger "controller", docs/daemon.md).
+target_sources(impasto_daemon PRIVATE triggered_step.cpp)
 
 add_executable(impastod main.cpp)
 target_link_libraries(impastod PRIVATE impasto_daemon CLI11::CLI11)
@@ -20,7 +22,12 @@ if(BUILD_TESTING)
     SOURCES config_test.cpp spool_test.cpp journal_test.cpp frame_check_test.cpp dose_ledger_test.cpp
     DEPS impasto_daemon
     TIMEOUT 30)
-  target_sources(impasto_daemon_test PRIVATE check_config_test.cpp log_test.cpp)
+  # The per-frame pipeline against the after-the-last-frame path, on a simulated stack.
+  impasto_test(impasto_frame_pipeline_test
+    SOURCES frame_pipeline_test.cpp
+    DEPS impasto_daemon impasto_sim impasto_estimator
+    TIMEOUT 120)
+  target_sources(impasto_daemon_test PRIVATE check_config_test.cpp log_test.cpp booth_gpio_test.cpp)
 
   # dist/impastod.service, checked by systemd-analyze where it runs (it may not in a container).
   find_program(IMPASTO_SYSTEMD_ANALYZE systemd-analyze)

@@ -192,6 +192,141 @@ std::filesystem::path Resolve(const std::filesystem::path& base, const std::stri
   return path.is_absolute() || base.empty() ? path : base / path;
 }
 
+// ---- gpio: {"chip", "poll_ms", "door": {"line", "active_low", "debounce_ms",
+// "open_limit_s"}, "light": {"line", "active_low"}, "trigger": {"line", "active_low"}}.
+// Each line may name its own "chip".  "fake:DIR" chips resolve DIR like other paths.
+std::string ResolveChip(const std::filesystem::path& base, const std::string& chip) {
+  if (chip.rfind("fake:", 0) != 0) return chip;
+  return "fake:" + Resolve(base, chip.substr(5)).string();
+}
+
+Status ReadGpioLine(const json& obj, const std::string& where, const std::set<std::string>& extra,
+                    const std::string& chip, const std::filesystem::path& base, GpioLine* out) {
+  if (!obj.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", where);
+  KeyReader r(obj, where);
+  std::set<std::string> known = {"chip", "line", "active_low"};
+  known.insert(extra.begin(), extra.end());
+  IMPASTO_RETURN_IF_ERROR(r.CheckKnown(known));
+  out->chip = chip;
+  IMPASTO_RETURN_IF_ERROR(r.String("chip", false, &out->chip));
+  if (out->chip.empty()) {
+    return MakeError(ErrorCode::kNotFound, "no chip: set gpio.chip or this line's chip",
+                     r.Field("chip"));
+  }
+  out->chip = ResolveChip(base, out->chip);
+  if (!r.Has("line")) {
+    return MakeError(ErrorCode::kNotFound, "required key is missing", r.Field("line"));
+  }
+  int line = 0;
+  // libgpiod 1.6 offsets are unsigned; no booth chip has anywhere near 4096 lines.
+  IMPASTO_RETURN_IF_ERROR(r.Int("line", 0, 4095, &line));
+  out->line = static_cast<unsigned>(line);
+  IMPASTO_RETURN_IF_ERROR(r.Bool("active_low", &out->active_low));
+  return OkStatus();
+}
+
+Status ReadGpio(const json& g, const std::string& where, const std::filesystem::path& base,
+                GpioConfig* c) {
+  if (!g.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", where);
+  KeyReader r(g, where);
+  IMPASTO_RETURN_IF_ERROR(r.CheckKnown({"chip", "poll_ms", "door", "light", "trigger"}));
+  IMPASTO_RETURN_IF_ERROR(r.String("chip", false, &c->chip));
+  c->chip = ResolveChip(base, c->chip);
+  // 1..50 ms: the door's debounce and the 4 Hz blink need a few samples per period.
+  IMPASTO_RETURN_IF_ERROR(r.Int("poll_ms", 1, 50, &c->poll_ms));
+  if (r.Has("door")) {
+    GpioLine l;
+    IMPASTO_RETURN_IF_ERROR(ReadGpioLine(g["door"], where + ".door",
+                                         {"debounce_ms", "open_limit_s"}, c->chip, base, &l));
+    KeyReader dr(g["door"], where + ".door");
+    IMPASTO_RETURN_IF_ERROR(dr.Int("debounce_ms", 0, 1000, &c->door_debounce_ms));
+    IMPASTO_RETURN_IF_ERROR(dr.Int("open_limit_s", 1, 86400, &c->door_open_limit_s));
+    c->door = l;
+  }
+  for (const char* name : {"light", "trigger"}) {
+    if (!r.Has(name)) continue;
+    GpioLine l;
+    IMPASTO_RETURN_IF_ERROR(ReadGpioLine(g[name], where + "." + name, {}, c->chip, base, &l));
+    (std::string(name) == "light" ? c->light : c->trigger) = l;
+  }
+  if (!c->door && !c->light && !c->trigger) {
+    return MakeError(ErrorCode::kInvalidArgument,
+                     "names no line: give door, light or trigger (or drop gpio)", where);
+  }
+  // Two roles on one line would fight over it (and gpiod refuses the second request).
+  const std::vector<std::pair<std::string, const std::optional<GpioLine>*>> roles = {
+      {"door", &c->door}, {"light", &c->light}, {"trigger", &c->trigger}};
+  for (size_t i = 0; i < roles.size(); ++i) {
+    for (size_t j = i + 1; j < roles.size(); ++j) {
+      const auto& a = *roles[i].second;
+      const auto& b = *roles[j].second;
+      if (a && b && a->chip == b->chip && a->line == b->line) {
+        return MakeError(ErrorCode::kInvalidArgument,
+                         roles[i].first + " and " + roles[j].first + " are both line " +
+                             std::to_string(a->line) + " of " + a->chip,
+                         where + "." + roles[j].first);
+      }
+    }
+  }
+  return OkStatus();
+}
+
+// ---- Hardware-timed steps: "camera_trigger": "none"|"controller", "trigger_pulse_us",
+// "xsync_timeout_ms", "lamp_current_ma": {"default"|LAMP: {"min", "max"}}.
+Status ReadBand(const json& obj, const std::string& where, CurrentBand* b) {
+  if (!obj.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", where);
+  KeyReader r(obj, where);
+  IMPASTO_RETURN_IF_ERROR(r.CheckKnown({"min", "max"}));
+  IMPASTO_RETURN_IF_ERROR(r.Int("min", 0, 65535, &b->min_ma));  // STEP_DONE's u16 field
+  IMPASTO_RETURN_IF_ERROR(r.Int("max", 0, 65535, &b->max_ma));
+  if (b->min_ma > b->max_ma) {
+    return MakeError(ErrorCode::kOutOfRange,
+                     "min " + std::to_string(b->min_ma) + " mA is above max " + std::to_string(b->max_ma) + " mA",
+                     where);
+  }
+  return OkStatus();
+}
+
+Status ReadTriggerKeys(const json& doc, const KeyReader& r, DaemonConfig* c) {
+  std::string trigger = "none";
+  IMPASTO_RETURN_IF_ERROR(r.String("camera_trigger", false, &trigger));
+  if (trigger != "none" && trigger != "controller") {
+    return MakeError(ErrorCode::kInvalidArgument, "\"" + trigger + "\" is not \"none\" or \"controller\"",
+                     r.Field("camera_trigger"));
+  }
+  c->camera_trigger = trigger == "controller" ? CameraTrigger::kController : CameraTrigger::kNone;
+  // The firmware's own step limits (protocol/messages.h), so a bad value stops the daemon at
+  // start, not the first job at LOAD_STEP.
+  IMPASTO_RETURN_IF_ERROR(r.Int("trigger_pulse_us", 1, 1000000, &c->trigger_pulse_us));
+  IMPASTO_RETURN_IF_ERROR(r.Int("xsync_timeout_ms", 1, 30000, &c->xsync_timeout_ms));
+  if (r.Has("lamp_current_ma")) {
+    const json& l = doc["lamp_current_ma"];
+    const std::string lw = r.Field("lamp_current_ma");
+    if (!l.is_object()) return MakeError(ErrorCode::kInvalidArgument, "must be an object", lw);
+    if (l.contains("default")) IMPASTO_RETURN_IF_ERROR(ReadBand(l["default"], lw + ".default", &c->default_current));
+    for (auto it = l.begin(); it != l.end(); ++it) {
+      if (it.key() == "default") continue;
+      CurrentBand b = c->default_current;  // a lamp's entry overrides only what it names
+      IMPASTO_RETURN_IF_ERROR(ReadBand(it.value(), lw + "." + it.key(), &b));
+      c->lamp_current[it.key()] = b;
+    }
+  }
+  if (c->camera_trigger != CameraTrigger::kController) return OkStatus();
+  // The controller refuses a step whose settle exceeds 10 s or whose settle plus X-sync window
+  // reaches a lamp's 20 s on-time limit (sequencer.c): say so for the lamp entry at fault.
+  std::vector<std::pair<std::string, LampTiming>> timings = {{"lamps.default", c->default_timing}};
+  for (const auto& [name, t] : c->lamp_timing) timings.push_back({"lamps." + name, t});
+  for (const auto& [key, t] : timings) {
+    if (t.settle_ms > 10000 || t.settle_ms + c->xsync_timeout_ms >= 20000) {
+      return MakeError(ErrorCode::kOutOfRange,
+                       "with camera_trigger \"controller\" settle_ms must be at most 10000 and settle_ms + "
+                       "xsync_timeout_ms under 20000 (the controller's step limits)",
+                       r.Field(key));
+    }
+  }
+  return OkStatus();
+}
+
 }  // namespace
 
 Status ValidateCameraSpec(const std::string& spec, const std::string& where) {
@@ -216,7 +351,8 @@ Result<DaemonConfig> ParseConfig(const std::string& json_text, const std::string
       {"rig", "camera", "calibration", "spool", "output", "modbus", "lamps", "heartbeat_ms",
        "poll_ms", "auto_run", "frame_timeout_ms", "rig_max_attempts", "max_saturated_fraction",
        "min_signal_fraction", "max_dark_fraction", "estimator_threads", "preview_illuminant",
-       "dose_budget", "fault_latch_after", "min_free_mb", "frame_retries"}));
+       "dose_budget", "fault_latch_after", "min_free_mb", "frame_retries", "gpio",
+       "camera_trigger", "trigger_pulse_us", "xsync_timeout_ms", "lamp_current_ma"}));
   DaemonConfig c;
   std::string s;
   IMPASTO_RETURN_IF_ERROR(r.String("rig", true, &c.rig));
@@ -275,6 +411,12 @@ Result<DaemonConfig> ParseConfig(const std::string& json_text, const std::string
   IMPASTO_RETURN_IF_ERROR(r.Number("min_free_mb", 0.0, true, &c.min_free_mb));
   // More than a few retakes means the controller keeps interrupting: a fault, not bad luck.
   IMPASTO_RETURN_IF_ERROR(r.Int("frame_retries", 0, 5, &c.frame_retries));
+  if (r.Has("gpio")) {
+    GpioConfig g;
+    IMPASTO_RETURN_IF_ERROR(ReadGpio(doc["gpio"], r.Field("gpio"), base_dir, &g));
+    c.gpio = g;
+  }
+  IMPASTO_RETURN_IF_ERROR(ReadTriggerKeys(doc, r, &c));
   return c;
 }
 
@@ -298,6 +440,11 @@ std::optional<double> DaemonConfig::BudgetLuxH(const std::string& artwork) const
 LampTiming TimingFor(const DaemonConfig& config, const std::string& lamp_name) {
   const auto it = config.lamp_timing.find(lamp_name);
   return it == config.lamp_timing.end() ? config.default_timing : it->second;
+}
+
+CurrentBand CurrentBandFor(const DaemonConfig& config, const std::string& lamp_name) {
+  const auto it = config.lamp_current.find(lamp_name);
+  return it == config.lamp_current.end() ? config.default_current : it->second;
 }
 
 }  // namespace impasto::daemon

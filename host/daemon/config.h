@@ -21,6 +21,41 @@ struct LampTiming {
   int exposure_ms = 100;
 };
 
+// The booth's own GPIO (docs/daemon.md "Door, status light, trigger").  Levels are the
+// line's electrical level; active_low says the line is low when active (door open, light
+// lit, trigger asserted).
+struct GpioLine {
+  std::string chip;         // gpio.chip unless the line names its own
+  unsigned line = 0;        // offset on the chip
+  bool active_low = false;
+};
+
+struct GpioConfig {
+  // "gpiochip0", "/dev/gpiochip0", a chip label, or "fake:DIR" (file lines for tests,
+  // io/gpio_lines.h; DIR resolved like other paths).
+  std::string chip;
+  std::optional<GpioLine> door;     // input: the door switch
+  std::optional<GpioLine> light;    // output: the status light
+  std::optional<GpioLine> trigger;  // output: a camera's hardware trigger (host-timed)
+  int poll_ms = 5;                  // BoothGpio's own thread samples the door this often
+  int door_debounce_ms = 20;        // a door level counts once it held this long
+  int door_open_limit_s = 600;      // a capture held longer than this by an open door fails
+};
+
+// ---- Hardware-timed steps (docs/daemon.md "Hardware-timed steps").
+// Where the camera's trigger input is wired: nowhere (it free-runs; the daemon switches lamps
+// by SET_LAMP and times them itself), or to the lamp controller, whose sequencer then times
+// lamp-on, settle, trigger and X-sync for each step (firmware/core/sequencer.h).
+enum class CameraTrigger { kNone, kController };
+
+// A lamp's calibrated current band, checked against the current the controller measured once
+// the lamp settled.  No bundle carries one yet, so the default is the firmware's nominal
+// 150 W lamp (6250 mA, FW_LAMP_NOMINAL_MA) +-25 %, the margin of its own over-current band.
+struct CurrentBand {
+  int min_ma = 4700;
+  int max_ma = 7800;
+};
+
 struct DaemonConfig {
   std::filesystem::path source;        // the file it was read from ("" when parsed from text)
   std::string rig;                     // "unix:PATH", "tcp:HOST:PORT" or a serial device
@@ -54,6 +89,14 @@ struct DaemonConfig {
   int fault_latch_after = 2;           // one failure cause on N jobs in a row stops the queue
   double min_free_mb = 256.0;          // free space needed under `output` before a job is claimed
   int frame_retries = 2;               // retakes of a frame whose step a controller event spoilt
+  std::optional<GpioConfig> gpio;      // absent: no GPIO (the controller's interlock only)
+  // Hardware-timed steps: camera_trigger, the trigger pulse, the X-sync window from the
+  // trigger edge (the camera's exposure plus its trigger latency), and current bands.
+  CameraTrigger camera_trigger = CameraTrigger::kNone;
+  int trigger_pulse_us = 1000;
+  int xsync_timeout_ms = 1000;
+  CurrentBand default_current;
+  std::map<std::string, CurrentBand> lamp_current;  // by bundle lamp name, overrides the default
 
   // The budget that applies to `artwork`; nullopt = none.
   std::optional<double> BudgetLuxH(const std::string& artwork) const;
@@ -67,6 +110,8 @@ Result<DaemonConfig> LoadConfig(const std::filesystem::path& path);
 
 // The timing for a lamp: its own entry, else the default.
 LampTiming TimingFor(const DaemonConfig& config, const std::string& lamp_name);
+// The current band for a lamp: its own entry in lamp_current_ma, else the default.
+CurrentBand CurrentBandFor(const DaemonConfig& config, const std::string& lamp_name);
 
 // Checks the camera string's form: "sim:DIR", "v4l2:/dev/...", "libcamera:ID".
 Status ValidateCameraSpec(const std::string& spec, const std::string& where);

@@ -31,9 +31,18 @@ void Daemon::Note(const std::string& event, nlohmann::json fields) {
 Daemon::Daemon(DaemonConfig config) : config_(std::move(config)), paused_(!config_.auto_run) {}
 
 Daemon::~Daemon() {
+  {
+    std::lock_guard<std::mutex> lock(processing_mu_);
+    closing_ = true;  // a capture worker waiting to hand over gives up: the job stays in running/
+  }
+  processing_free_.notify_all();
   if (worker_.joinable()) {
     progress_.cancel = true;
     worker_.join();
+  }
+  if (processor_.joinable()) {
+    processing_progress_.cancel = true;  // ProcessCapture writes nothing after it
+    processor_.join();
   }
 }
 
@@ -66,6 +75,7 @@ Status Daemon::Start() {
     log::Info("controller: " + line);
   });
   link_->Start();
+  IMPASTO_RETURN_IF_ERROR(StartGpio());
   const std::vector<ClaimedJob> left = spool_->Running();
   if (!left.empty()) {
     // Safety first: the dead daemon may have left a lamp lit.  (The controller cuts it on its
@@ -113,6 +123,33 @@ Status Daemon::Start() {
   return OkStatus();
 }
 
+Status Daemon::StartGpio() {
+  if (!config_.gpio) return OkStatus();
+  IMPASTO_ASSIGN_OR_RETURN(gpio_, BoothGpio::Open(*config_.gpio));
+  BoothGpio::Callbacks cb;
+  cb.door = [this](bool open) { OnDoor(open); };
+  cb.error = [this](const std::string& line) {
+    Note("gpio_error", {{"message", line}});
+    log::Error("gpio: " + line);
+  };
+  return gpio_->Start(std::move(cb));
+}
+
+// On BoothGpio's thread, so the lamps go dark without waiting for the loop's next tick; the
+// worker sees door_open within 10 ms and holds (job_runner.cpp), the loop stops claiming.
+void Daemon::OnDoor(bool open) {
+  if (open) {
+    progress_.door_opened_ms = io::MonotonicUs() / 1000;  // before door_open: never stale
+    progress_.door_open = true;
+    progress_.door_openings++;
+    link_->RequestLampsOff();
+  } else {
+    progress_.door_open = false;
+  }
+  Note(open ? "door_opened" : "door_closed", {{"line", gpio_->DescribeDoor()}});
+  log::Warn(std::string("booth door ") + (open ? "opened: lamps off, capture held" : "closed"));
+}
+
 bool Daemon::ReadyForJob() {
   const ControllerSnapshot c = link_->Snapshot();
   if (fault_latched_) return false;
@@ -136,7 +173,7 @@ bool Daemon::ReadyForJob() {
     return false;
   }
   fault_reason_.clear();
-  return true;
+  return !DoorOpen();  // an open door: nothing is claimed until it closes
 }
 
 void Daemon::StartNextJob() {
@@ -192,9 +229,38 @@ void Daemon::StartNextJob() {
   // The worker holds its own reference: the client outlives the job whatever the link does.
   worker_ = std::thread([this, ctx, rig, job = *job_] {
     (void)rig;
-    outcome_ = RunJob(job, ctx);
+    JobOutcome out = CaptureJob(job, ctx);
+    if (out.captured) {
+      // Straight to the processing worker, without waiting for the loop's next tick; while the
+      // previous job still processes, this one waits here, shown as processing.
+      progress_.phase = JobPhase::kProcessing;
+      handed_over_ = HandOver(job, std::move(out.captured));
+    }
+    outcome_ = std::move(out);
     worker_done_ = true;
   });
+}
+
+// On the capture worker.  The context of the processing has no controller: it lights nothing.
+bool Daemon::HandOver(const ClaimedJob& job, std::shared_ptr<CapturedJob> captured) {
+  std::unique_lock<std::mutex> lock(processing_mu_);
+  processing_free_.wait(lock, [&] { return !processing_job_ || closing_; });
+  if (closing_) return false;
+  processing_job_ = job;
+  processing_progress_.phase = JobPhase::kProcessing;
+  processing_progress_.cancel = false;
+  processor_done_ = false;
+  processing_active_ = true;
+  JobContext ctx;
+  ctx.config = &config_;
+  ctx.journal = &journal_;
+  ctx.progress = &processing_progress_;
+  ctx.ledger = &ledger_;
+  processor_ = std::thread([this, ctx, captured = std::move(captured)]() mutable {
+    processing_outcome_ = ProcessJob(std::move(captured), ctx);  // frees the frames on return
+    processor_done_ = true;
+  });
+  return true;
 }
 
 void Daemon::RecordOutcome(const JobOutcome& out) {
@@ -223,43 +289,73 @@ void Daemon::ReapJob(bool wait) {
   progress_.phase = JobPhase::kFinished;
   progress_.current_lamp = -1;
   JobOutcome out = std::move(outcome_);
+  outcome_ = JobOutcome{};
+  const ClaimedJob job = *job_;
+  job_.reset();  // the capture slot is free: the next job may be claimed
+  if (handed_over_.exchange(false)) return;  // the processing worker has it
   if (!out.ok && !cancel_cause_.empty() && out.error.message == "stopped") {
     out.error.where = cancel_cause_;
     out.result["error"] = ErrorJson(out.error);
   }
+  FileOutcome(job, std::move(out));
+}
+
+void Daemon::ReapProcessing() {
+  if (!processor_done_.load()) return;
+  ClaimedJob job;
+  {
+    std::lock_guard<std::mutex> lock(processing_mu_);
+    if (!processing_job_) return;
+    processor_.join();  // done: its last act was processor_done_
+    job = *processing_job_;
+  }
+  // Filed before the slot frees, so the journal has this job's done before the next one's
+  // processing.
+  FileOutcome(job, std::move(processing_outcome_));
+  processing_outcome_ = JobOutcome{};
+  processing_progress_.phase = JobPhase::kFinished;
+  {
+    std::lock_guard<std::mutex> lock(processing_mu_);
+    processing_job_.reset();
+    processor_done_ = false;
+    processing_active_ = false;
+  }
+  processing_free_.notify_all();
+}
+
+void Daemon::FileOutcome(const ClaimedJob& job, JobOutcome out) {
   if (out.requeue) {
     // The controller latched between the claim and the first lamp: back to the queue,
     // untouched; the booth shows the fault at the next tick.
-    const Status u = spool_->Unclaim(*job_);
+    const Status u = spool_->Unclaim(job);
     if (u.ok()) {
-      Note("requeued", {{"job_file", job_->file}, {"reason", out.error.message}});
+      Note("requeued", {{"job_file", job.file}, {"reason", out.error.message}});
       hold_claims_until_ = std::chrono::steady_clock::now() + std::chrono::seconds(1);
-      log::Warn("job " + job_->file + " not started (" + out.error.message + "): back in the queue");
-      job_.reset();
+      log::Warn("job " + job.file + " not started (" + out.error.message + "): back in the queue");
       return;
     }
     log::Error("cannot put the job back in the queue: " + u.error().ToString());
   }
   out.result["finished"] = UtcNow();
-  const Status s = spool_->Finish(*job_, out.ok, out.result);
+  const Status s = spool_->Finish(job, out.ok, out.result);
   if (!s.ok()) log::Error("cannot file the job's result: " + s.error().ToString());
   RefreshArtworkDose();
   if (out.ok) {
     ++completed_;
     last_archive_ms_ = static_cast<uint32_t>(out.result.value("last_frame_to_archive_ms", 0.0));
-    Note("done", {{"job_file", job_->file}, {"archive", out.result.value("archive", "")}});
-    log::Info("job " + job_->file + " done: " + out.result.value("archive", ""));
+    Note("done", {{"job_file", job.file}, {"archive", out.result.value("archive", "")},
+                  {"last_frame_to_archive_ms", out.result.value("last_frame_to_archive_ms", 0.0)}});
+    log::Info("job " + job.file + " done: " + out.result.value("archive", ""));
   } else {
     ++failed_;
     // Belt and braces: the worker switched the lamps off on its way out; say it again from
     // the link's thread in case its last command was lost.
     link_->RequestLampsOff();
     if (out.error.message != "stopped") last_error_ = io::PanelErrorCode(out.error.code);
-    Note("failed", {{"job_file", job_->file}, {"error", ErrorJson(out.error)}});
-    log::Error("job " + job_->file + " failed: " + out.error.ToString());
+    Note("failed", {{"job_file", job.file}, {"error", ErrorJson(out.error)}});
+    log::Error("job " + job.file + " failed: " + out.error.ToString());
   }
   RecordOutcome(out);
-  job_.reset();
 }
 
 void Daemon::Stop(const std::string& cause) {
@@ -280,26 +376,31 @@ void Daemon::RefreshArtworkDose() {
   if (d.ok()) artwork_dose_lux_s_ = d->total_lux_s;
 }
 
+io::BoothState Daemon::State() const {
+  if (job_ && progress_.cancel.load()) return io::BoothState::kStopping;
+  if (DoorOpen()) return io::BoothState::kDoorOpen;
+  if (!job_ && Processing()) return io::BoothState::kProcessing;  // nothing captures meanwhile
+  if (!job_) return fault_reason_.empty() ? io::BoothState::kIdle : io::BoothState::kFault;
+  if (progress_.held.load()) return io::BoothState::kPaused;  // paused, the current step done
+  return progress_.phase.load() == JobPhase::kProcessing ? io::BoothState::kProcessing
+                                                         : io::BoothState::kCapturing;
+}
+
 void Daemon::Publish() {
+  const io::BoothState state = State();
+  if (gpio_) gpio_->SetState(state);  // the status light follows booth_state
   if (!panel_on_) return;
   io::PanelState st;
+  st.state = state;
   if (job_) {
-    if (progress_.cancel.load()) {
-      st.state = io::BoothState::kStopping;
-    } else if (progress_.held.load()) {  // paused, and the current step has finished
-      st.state = io::BoothState::kPaused;
-    } else {
-      st.state = progress_.phase.load() == JobPhase::kProcessing ? io::BoothState::kProcessing
-                                                                  : io::BoothState::kCapturing;
-    }
     // Capture is 90 % of the bar (frames done of the job's lamps), processing the rest.
     const int total = progress_.lamps_total.load(), done = progress_.lamps_done.load();
     if (progress_.phase.load() == JobPhase::kProcessing) st.progress_permille = 900;
     else if (total > 0) st.progress_permille = std::clamp(900 * done / total, 0, 900);
     // The ledger is re-read at most once a second while a job runs (it is a whole file).
     if (std::chrono::steady_clock::now() - dose_refreshed_ > std::chrono::seconds(1)) RefreshArtworkDose();
-  } else {
-    st.state = fault_reason_.empty() ? io::BoothState::kIdle : io::BoothState::kFault;
+  } else if (Processing()) {
+    st.progress_permille = 900;  // the last job processes, nothing captures
   }
   st.current_lamp = progress_.current_lamp.load();
   st.last_error_code = last_error_;
@@ -314,6 +415,10 @@ void Daemon::Publish() {
     st.controller_state = c.state;
     st.door = (c.inputs & IMPASTO_INPUT_DOOR_OPEN) ? io::DoorState::kOpen : io::DoorState::kClosed;
     if (c.state == IMPASTO_STATE_SHUTDOWN) st.controller_reason = c.shutdown_reason;
+  }
+  if (gpio_ && gpio_->has_door()) {  // either door switch open: open (protocol/modbus.md)
+    if (gpio_->door_open()) st.door = io::DoorState::kOpen;
+    else if (st.door == io::DoorState::kUnknown) st.door = io::DoorState::kClosed;
   }
   if (fault_latched_) st.fault_cause = io::FaultCause::kRepeatedFailure;
   else if (!fault_reason_.empty()) {
@@ -425,6 +530,7 @@ void Daemon::Tick() {
   // daemon) stops the heartbeats, and the controller disarms on its own.
   link_->LoopAlive();
   TakeRequests();
+  ReapProcessing();
   ReapJob(false);
   StartNextJob();
   Publish();
@@ -439,14 +545,18 @@ int Daemon::Run(const std::atomic<int>& stop_signal) {
   }
   const std::string cause = stop_signal.load() == 15 ? "SIGTERM" : "SIGINT";
   Stop(cause);
-  while (job_ && !worker_done_.load()) {
-    Publish();  // the panel shows "stopping" while the worker winds down
+  // The capturing job stops at its next check, lamps off; a job already captured is processed
+  // to its end (it lights nothing, and its light is spent): docs/daemon.md.
+  while (job_ || Processing()) {
+    Publish();  // the panel shows "stopping" while the capture winds down
     link_->LoopAlive();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    ReapProcessing();
+    ReapJob(false);
   }
-  ReapJob(true);
   link_->RequestLampsOff();
   if (!link_->Drain(std::chrono::milliseconds(3000))) log::Warn("lamps-off at exit not confirmed");
+  if (gpio_) gpio_->Stop();  // the status light goes dark with the daemon
   Note("daemon_stopped", {{"cause", cause}});
   log::Info("stopped (" + cause + ")");
   panel_.Stop();

@@ -1,20 +1,23 @@
 // The daemon's event loop (ARCHITECTURE.md "The daemon's threads"): one thread owns the
 // state (spool, counters, panel snapshot) and wakes every poll_ms to take panel requests,
-// publish the panel, read the controller's state and start the next job.  A job runs on one
-// worker thread (the bounded pool is one job at a time; the estimator fans out inside it), so
-// the loop keeps publishing while frames are captured and the estimator runs.  Everything
-// that can block on the controller (connecting, status, events, lamps off) runs on the
-// RigLink's thread (rig_link.h): the loop never waits for a device or the disk beyond a
-// directory scan.  The Modbus server has its own thread and reads a snapshot.
+// publish the panel, read the controller's state and start the next job.  A job's capture
+// runs on the capture worker and its processing on the processing worker (the estimator fans
+// out inside it), so job k is processed while job k+1 captures, at most one of each; the loop
+// keeps publishing meanwhile.  Everything that can block on the controller (connecting,
+// status, events, lamps off) runs on the RigLink's thread (rig_link.h): the loop never waits
+// for a device or the disk beyond a directory scan.  The Modbus server has its own thread and reads a snapshot.
 #pragma once
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
 
+#include "daemon/booth_gpio.h"
 #include "daemon/config.h"
 #include "daemon/dose_ledger.h"
 #include "daemon/job_runner.h"
@@ -53,9 +56,26 @@ class Daemon {
   // Whether a job may be claimed now; sets fault_reason_ when the booth is in fault.
   bool ReadyForJob();
   void RecordOutcome(const JobOutcome& out);
+  // The capture worker's job: a failure is filed; a captured one the capture worker has
+  // already handed to the processing worker itself (HandOver).
   void ReapJob(bool wait);
+  // On the capture worker: waits until no job processes (the loop has filed the last one),
+  // then starts the processing worker.  False when the daemon is being destroyed.
+  bool HandOver(const ClaimedJob& job, std::shared_ptr<CapturedJob> captured);
+  // Files the processed job once the processing worker is done, and frees its slot.
+  void ReapProcessing();
+  bool Processing() const { return processing_active_.load(); }
+  // done/ or failed/ (or back to the queue), the journal, the panel's counters.
+  void FileOutcome(const ClaimedJob& job, JobOutcome out);
   void Stop(const std::string& cause);
   void Publish();
+  // The booth's GPIO (booth_gpio.h), when configured: opened after the controller link (a
+  // door opening posts lamps-off to it), its light off when the daemon stops.
+  Status StartGpio();
+  void OnDoor(bool open);  // BoothGpio's thread
+  bool DoorOpen() const { return gpio_ && gpio_->door_open(); }
+  // booth_state as the panel and the status light show it.
+  io::BoothState State() const;
   void Note(const std::string& event, nlohmann::json fields = nlohmann::json::object());
 
   DaemonConfig config_;
@@ -73,6 +93,22 @@ class Daemon {
   JobOutcome outcome_;
   std::atomic<bool> worker_done_{false};
   std::string cancel_cause_;
+  // The job processing while the next one captures (docs/daemon.md "Processing as frames
+  // arrive"): at most one, so at most two jobs' frames are held.  A stop or a signal does not
+  // cancel it: it lights nothing and its frames' light is already spent.
+  // processing_mu_ guards processor_, processing_job_ and closing_ between the capture worker
+  // (HandOver) and the loop (ReapProcessing); processing_outcome_ is the processor's until
+  // processor_done_.
+  std::mutex processing_mu_;
+  std::condition_variable processing_free_;
+  std::thread processor_;
+  std::optional<ClaimedJob> processing_job_;
+  JobProgress processing_progress_;
+  JobOutcome processing_outcome_;
+  std::atomic<bool> processor_done_{false};
+  std::atomic<bool> processing_active_{false};  // the panel's and the shutdown's view
+  std::atomic<bool> handed_over_{false};        // the capture worker's job went to processing
+  bool closing_ = false;
 
   bool paused_ = false;  // true: jobs wait for start_request
   uint32_t completed_ = 0, failed_ = 0, interrupted_ = 0;
@@ -92,6 +128,8 @@ class Daemon {
   std::string artwork_;  // the current (else the last) job's artwork
   double artwork_dose_lux_s_ = 0.0;
   std::chrono::steady_clock::time_point dose_refreshed_{};
+  // Last member: destroyed first, so its thread never outlives link_ or progress_.
+  std::unique_ptr<BoothGpio> gpio_;
 };
 
 }  // namespace impasto::daemon

@@ -21,6 +21,20 @@ std::string Stem(int index, const std::string& lamp) {
 
 std::filesystem::path FramesDir(const std::filesystem::path& job_dir) { return job_dir / "frames"; }
 
+nlohmann::json FrameMetaJson(const capture::FrameMeta& m) {
+  auto known = [](int64_t v) { return v >= 0 ? nlohmann::json(v) : nlohmann::json(); };
+  auto read_back = [](double v) { return v > 0.0 ? nlohmann::json(v) : nlohmann::json(); };
+  return {{"sequence", known(m.sequence)},
+          {"exposure_start_us", known(m.exposure_start_us)},
+          {"start_source", m.start_source},
+          {"timestamp_us", known(m.timestamp_us)},
+          {"exposure_us", read_back(m.exposure_us)},
+          {"analogue_gain", read_back(m.analogue_gain)},
+          {"pixel_format", m.pixel_format},
+          {"stale_discarded", m.stale_discarded},
+          {"sequence_gap", m.sequence_gap}};
+}
+
 Status SaveFrame(const std::filesystem::path& job_dir, const std::string& lamp, int rig_lamp,
                  int index, const imaging::ImageU16& image, nlohmann::json meta) {
   const std::filesystem::path dir = FramesDir(job_dir);

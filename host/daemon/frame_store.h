@@ -1,7 +1,8 @@
 // A job's accepted frames on disk, written as they arrive so a job interrupted by a crash
 // keeps what the painting was already exposed for: <output>/<name>/frames/NN_LAMP.tif (the
 // frame as captured, 16-bit, atomic) and NN_LAMP.json beside it (lamp, controller lamp,
-// times, controller dose, frame statistics), the JSON written after the image, so a sidecar
+// times, controller dose, frame statistics, the camera's FrameMeta and, for a hardware-timed
+// step, the controller's STEP_DONE with host times), the JSON written after the image, so a sidecar
 // only ever names a whole image.  A resumed job (`impasto booth resume`) reloads them and
 // takes only the frames that are missing.
 #pragma once
@@ -12,6 +13,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "capture/capture.h"
 #include "common/result.h"
 #include "imaging/image.h"
 
@@ -26,6 +28,11 @@ struct SavedFrame {
 };
 
 std::filesystem::path FramesDir(const std::filesystem::path& job_dir);
+
+// The camera's FrameMeta as the sidecar and the frame log record it (capture.h's fields:
+// sequence, exposure start and its source, driver timestamp, exposure and gain read back,
+// pixel format, stale frames discarded, sequence gap).
+nlohmann::json FrameMetaJson(const capture::FrameMeta& meta);
 
 // Writes the image, then its sidecar (both atomic).  `meta` gets lamp, rig_lamp, index and
 // the image's file name added.

@@ -1,4 +1,4 @@
-// The processing half of a job: stack, bundle, estimator, archive, preview.
+// The processing half of a job: the pipeline's stack, estimator, archive, preview (ProcessJob).
 #include <chrono>
 
 #include "archive/archive.h"
@@ -19,37 +19,25 @@ Status CheckNotCancelled(const JobContext& ctx) {
   return OkStatus();
 }
 
-// The captured frames as the Stack the estimator reads (imaging/stack.h), with the bundle's
-// geometry, white frames and levels applied by calib::ApplyBundle.
-Result<imaging::Stack> BuildStack(const JobSpec& spec, const calib::Bundle& bundle,
-                                  CaptureResult& capture) {
-  imaging::Stack stack;
-  stack.source = "impastod job " + spec.name;
-  stack.format = "impasto-daemon";
-  stack.encoding = imaging::Encoding::kLinear;
-  for (size_t i = 0; i < capture.frames.size(); ++i) {
-    imaging::Frame f;
-    f.file = "frame " + std::to_string(i + 1) + " (lamp " + capture.frames[i].lamp + ")";
-    f.lamp.name = capture.frames[i].lamp;
-    f.image = std::move(capture.frames[i].image);
-    stack.frames.push_back(std::move(f));
-  }
-  IMPASTO_RETURN_IF_ERROR(calib::ApplyBundle(bundle, &stack));
-  // The dark frame taken a moment ago describes this exposure's sensor offset and stray light
-  // better than the bundle's: it replaces it (METHOD.md eq. 3 subtracts it from every frame).
-  if (capture.dark) stack.dark = std::move(*capture.dark);
-  return stack;
-}
-
 }  // namespace
 
 nlohmann::json ErrorJson(const Error& e) {
   return {{"code", ErrorCodeName(e.code)}, {"message", e.message}, {"where", e.where}};
 }
 
-Status ProcessCapture(const JobContext& ctx, const JobSpec& spec, const calib::Bundle& bundle,
-                      CaptureResult capture, nlohmann::json* result) {
-  IMPASTO_ASSIGN_OR_RETURN(imaging::Stack stack, BuildStack(spec, bundle, capture));
+Status ProcessCapture(const JobContext& ctx, const JobSpec& spec, calib::Bundle& bundle,
+                      CaptureResult capture, FramePipeline& pipeline, nlohmann::json* result) {
+  // The frames were prepared as they arrived: what is left is the last frame's share, if the
+  // worker is still on it, and ApplyBundle's metadata.
+  const auto t_stack = Clock::now();
+  IMPASTO_ASSIGN_OR_RETURN(imaging::Stack stack, pipeline.Finish(std::move(capture.dark)));
+  (*result)["stack_ms"] = MsSince(t_stack);
+  (*result)["frames_prepare_ms"] = pipeline.prepare_ms();
+  // The stack holds its own 16-bit boards and dark now: the bundle's float ones are not read
+  // again, and the estimator's outputs get their memory.
+  bundle.white = {};
+  bundle.dark.reset();
+  IMPASTO_RETURN_IF_ERROR(CheckNotCancelled(ctx));
   estimator::EstimatorOptions options;
   options.threads = ctx.config->estimator_threads;
   if (!bundle.basis_csv.empty()) options.basis_csv = bundle.basis_csv.string();
@@ -83,6 +71,33 @@ Status ProcessCapture(const JobContext& ctx, const JobSpec& spec, const calib::B
   (*result)["size"] = {stack.width(), stack.height()};
   (*result)["specular_lobe"] = est.archive.specular.present;
   return OkStatus();
+}
+
+JobOutcome ProcessJob(std::shared_ptr<CapturedJob> job, const JobContext& ctx) {
+  JobOutcome out;
+  out.result = std::move(job->result);
+  ctx.progress->phase = JobPhase::kProcessing;
+  // Zero unless the previous job's processing still held the processing worker.
+  out.result["waited_to_process_ms"] = MsSince(job->captured);
+  (void)ctx.journal->Append("processing", {{"job", job->spec.name}});
+  const Clock::time_point last_frame = job->pipeline->last_frame_at();
+  const Status s = ProcessCapture(ctx, job->spec, *job->bundle, std::move(job->capture), *job->pipeline, &out.result);
+  if (!s.ok()) {
+    out.error = s.error();
+    out.result["error"] = ErrorJson(s.error());
+  } else {
+    out.ok = true;
+    // From the last frame's hand-over to the archive and preview written.
+    out.result["last_frame_to_archive_ms"] = MsSince(last_frame);
+  }
+  out.result["total_ms"] = MsSince(job->started);
+  return out;
+}
+
+JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
+  JobOutcome out = CaptureJob(job, ctx);
+  if (!out.captured) return out;
+  return ProcessJob(std::move(out.captured), ctx);
 }
 
 }  // namespace impasto::daemon

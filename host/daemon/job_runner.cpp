@@ -12,7 +12,9 @@
 #include "daemon/frame_check.h"
 #include "daemon/frame_store.h"
 #include "daemon/job_steps.h"
+#include "daemon/triggered_step.h"
 #include "imaging/image_io.h"
+#include "io/gpio_lines.h"
 #include "protocol/messages.h"
 #include "protocol/names.h"
 
@@ -33,10 +35,13 @@ Status CheckAlive(const JobContext& ctx) {
   return OkStatus();
 }
 
+// An open booth door ends a lamp's settle or exposure at once (the loop already darkened the
+// lamps); the step is then retaken after the door closes (Capture::Lamp).
 Status Wait(const JobContext& ctx, double ms) {
   const auto end = Clock::now() + std::chrono::microseconds(static_cast<int64_t>(ms * 1000.0));
   while (true) {
     IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx));
+    if (ctx.progress->door_open.load()) return MakeError(ErrorCode::kDevice, "the booth door opened", "gpio.door");
     const auto now = Clock::now();
     if (now >= end) return OkStatus();
     std::this_thread::sleep_for(std::min<Clock::duration>(end - now, std::chrono::milliseconds(10)));
@@ -62,21 +67,28 @@ class Capture {
   // One lamp's frame, retaken (up to frame_retries times) when a controller event (an MCU
   // reset, a shutdown, a lost link) or the controller's own dose counter shows that the
   // lamp was not lit for the whole exposure; never filed with a frame taken in the dark.
+  //
+  // A booth door opened during the step spoils it too (the lamp went dark, room light came
+  // in): every lamp off, the exposure closed, and the frame retaken once the door has closed.
+  // Door retakes do not count against frame_retries: an opening is a person's act, not a fault.
   Status Lamp(const calib::BundleLamp& lamp, int rig_lamp, int index) {
-    IMPASTO_RETURN_IF_ERROR(HoldWhilePaused());
-    for (int attempt = 0;; ++attempt) {
+    for (int attempt = 0;;) {
+      IMPASTO_RETURN_IF_ERROR(HoldWhilePaused());  // a pause or an open door holds here, lamps off
       const uint64_t before = ctx_.link ? ctx_.link->disturbances() : 0;
+      const uint64_t doors_before = ctx_.progress->door_openings.load();
       std::string invalid;
       Result<imaging::ImageU16> frame = LampOnce(lamp, rig_lamp, index, &invalid);
+      const bool door = ctx_.progress->door_openings.load() != doors_before;
       // A failure may be the after-effect of a controller event still on its way to the
       // link's thread (an MCU reset darkens the lamp at once, its STARTING arrives a moment
       // later): give it 100 ms to show before calling the failure the step's own.
-      if (!frame.ok() && ctx_.link && ctx_.link->disturbances() == before) {
+      if (!frame.ok() && !door && ctx_.link && ctx_.link->disturbances() == before) {
         std::this_thread::sleep_for(std::chrono::milliseconds(100));
       }
       if (ctx_.link && ctx_.link->disturbances() != before) {
         invalid = "a controller event (reset, shutdown or lost link) during the exposure";
       }
+      if (door) invalid = "the booth door opening during the exposure";
       if (invalid.empty()) {
         if (!frame.ok()) return frame.error();
         return Accept(lamp, rig_lamp, index, std::move(frame).value());
@@ -84,9 +96,13 @@ class Capture {
       const std::string what = FrameName(index, lamp.name);
       (void)ctx_.journal->Append("frame_invalidated", {{"job", spec_.name}, {"frame", what},
                                                        {"cause", invalid}, {"attempt", attempt + 1}});
-      if (attempt >= ctx_.config->frame_retries) {
+      if (door) {
+        Abandon();  // lamps off from here too (the loop's request may have raced our lamp-on)
+        continue;
+      }
+      if (attempt++ >= ctx_.config->frame_retries) {
         return MakeError(ErrorCode::kDevice, what + ": invalidated by " + invalid + ", " +
-                         std::to_string(attempt + 1) + " time(s); not retaken further", ctx_.config->rig);
+                         std::to_string(attempt) + " time(s); not retaken further", ctx_.config->rig);
       }
       IMPASTO_RETURN_IF_ERROR(Rearm(what));
     }
@@ -94,7 +110,21 @@ class Capture {
 
   // The dark frame: first, before any lamp, so it also proves the camera answers (pre-flight)
   // and is never taken under a lamp a failed switch-off left lit.
+  // An open door lets room light in: the dark frame waits for it to close, and one taken
+  // while it opened is taken again.
   Status Dark() {
+    while (true) {
+      IMPASTO_RETURN_IF_ERROR(HoldWhilePaused());
+      const uint64_t doors_before = ctx_.progress->door_openings.load();
+      Status s = DarkOnce();
+      if (ctx_.progress->door_openings.load() == doors_before) return s;
+      out_.dark.reset();
+      (void)ctx_.journal->Append("frame_invalidated", {{"job", spec_.name}, {"frame", "dark frame"},
+                                                       {"cause", "the booth door opening during the exposure"}});
+    }
+  }
+
+  Status DarkOnce() {
     IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
     const std::string what = "dark frame";
     // The dark frame is only dark if the controller agrees that nothing is lit.
@@ -105,14 +135,19 @@ class Capture {
                        "lamps still lit before the dark frame (mask " + std::to_string(status->lamp_mask) + ")",
                        ctx_.config->rig);
     }
-    auto frame = camera_->CaptureFrame(ctx_.config->frame_timeout_ms);
+    if (Triggered()) return DarkTriggered(what);
+    capture::FrameRequest request;
+    request.timeout_ms = ctx_.config->frame_timeout_ms;
+    request.not_before_us = capture::SteadyNowUs();
+    auto frame = camera_->Capture(request);
     if (!frame.ok()) {
       Error err = frame.error();
       err.message = what + ": " + err.message + " (the camera does not answer: no lamp was lit)";
       return err;
     }
-    IMPASTO_RETURN_IF_ERROR(Check(*frame, true, what, ""));
-    out_.dark = std::move(frame).value();
+    IMPASTO_RETURN_IF_ERROR(Check(frame->image, true, what, ""));
+    out_.frame_log.back()["camera"] = FrameMetaJson(frame->meta);
+    out_.dark = std::move(frame->image);
     return OkStatus();
   }
 
@@ -123,13 +158,17 @@ class Capture {
     const std::string what = FrameName(saved.index, saved.lamp) + " (saved)";
     IMPASTO_RETURN_IF_ERROR(Check(*img, false, what, saved.lamp));
     out_.frames.push_back({saved.lamp, rig_lamp, std::move(img).value()});
+    if (ctx_.pipeline) IMPASTO_RETURN_IF_ERROR(ctx_.pipeline->Take(saved.index, out_.frames.back()));
     out_.reused.push_back(saved.lamp);
     return OkStatus();
   }
 
   // After a failure: lamps off, and the lit lamp's time charged up to now.
   void Abandon() {
-    if (lit_since_) CloseExposure(MsSince(*lit_since_), std::nullopt);
+    if (lit_since_) {
+      if (!out_.exposures.empty()) out_.exposures.back().on_ms = MsSince(*lit_since_);
+      CloseExposure(MsSince(*lit_since_), std::nullopt);
+    }
     lit_since_.reset();
     (void)LampsOff(ctx_.rig);
     ctx_.progress->current_lamp = -1;
@@ -146,7 +185,9 @@ class Capture {
   // nothing failed (the controller counted less light than the host asked for).
   Result<imaging::ImageU16> LampOnce(const calib::BundleLamp& lamp, int rig_lamp, int index,
                                      std::string* invalid) {
+    if (Triggered()) return LampTriggered(lamp, rig_lamp, index, invalid);
     IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
+    const auto t_step = Clock::now();
     const LampTiming timing = TimingFor(*ctx_.config, lamp.name);
     auto before = ctx_.rig->GetDose(rig_lamp);
     LampExposure e;
@@ -175,22 +216,38 @@ class Capture {
       return RigError(ctx_, s.error(), "switching lamp " + lamp.name + " on");
     }
     lit_since_ = Clock::now();
+    // The fresh-frame contract (capture.h): the frame's exposure starts after the lamp was
+    // acknowledged on and settled, so a buffer exposed under the previous lamp is discarded.
+    const int64_t lamp_on_host_us = capture::SteadyNowUs();
+    const int64_t not_before_us = lamp_on_host_us + int64_t{timing.settle_ms} * 1000;
     ctx_.progress->current_lamp = rig_lamp;
     (void)ctx_.journal->Append("lamp_on", {{"job", spec_.name}, {"lamp", lamp.name}, {"rig_lamp", rig_lamp}});
     IMPASTO_RETURN_IF_ERROR(Wait(ctx_, timing.settle_ms));
     // The lit lamp must draw current: none means a blown lamp or a dead current sensor, and
     // with a dead sensor the controller's stuck-lamp guard is blind (firmware/README.md).
     // 50 mA is the firmware's own "current low" figure.
-    if (auto st = ctx_.rig->GetStatus(); st.ok() && st->lamp_current_ma < 50) {
+    std::optional<uint16_t> current_ma;
+    if (auto st = ctx_.rig->GetStatus(); st.ok()) current_ma = st->lamp_current_ma;
+    if (current_ma && *current_ma < 50) {
       return MakeError(ErrorCode::kDevice,
                        "lamp " + lamp.name + " is lit but the controller reads " +
-                           std::to_string(st->lamp_current_ma) +
+                           std::to_string(*current_ma) +
                            " mA: a blown lamp or a dead current sensor (which blinds the stuck-lamp guard)",
                        ctx_.config->rig);
     }
+    // Outside the lamp's band (a failing lamp, a wrong one fitted): the frame is taken, the
+    // lamp switched off and dosed as usual, and the step retaken.
+    if (const CurrentBand band = CurrentBandFor(*ctx_.config, lamp.name);
+        current_ma && (*current_ma < band.min_ma || *current_ma > band.max_ma)) {
+      *invalid = "lamp " + lamp.name + " drew " + std::to_string(*current_ma) + " mA, band " +
+                 std::to_string(band.min_ma) + ".." + std::to_string(band.max_ma) + " mA (lamp_current_ma)";
+    }
     const auto t_frame = Clock::now();
     const std::string what = FrameName(index, lamp.name);
-    auto frame = camera_->CaptureFrame(ctx_.config->frame_timeout_ms);
+    capture::FrameRequest request;
+    request.timeout_ms = ctx_.config->frame_timeout_ms;
+    request.not_before_us = not_before_us;
+    auto frame = camera_->Capture(request);
     if (!frame.ok()) {
       // A controller that vanished is the cause to report, not the frame it took with it.
       IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
@@ -217,26 +274,141 @@ class Capture {
     // during the exposure (an MCU reset, a power cut to the lamps) shows here even when its
     // event was lost.  Slack: both sides time stamp at their command, a round trip apart.
     const double wanted_ms = timing.settle_ms + timing.exposure_ms;
-    if (controller_ms && *controller_ms + 30.0 < 0.9 * wanted_ms) {
+    if (invalid->empty() && controller_ms && *controller_ms + 30.0 < 0.9 * wanted_ms) {
       *invalid = "the controller counted " + std::to_string(static_cast<int>(*controller_ms)) +
                  " ms of light where " + std::to_string(static_cast<int>(wanted_ms)) + " ms were asked";
     }
     frame_meta_ = {{"t_on", UtcNow()}, {"on_ms", on_ms},
                    {"controller_on_ms", controller_ms ? nlohmann::json(*controller_ms) : nlohmann::json()},
                    {"settle_ms", timing.settle_ms}, {"exposure_ms", timing.exposure_ms},
+                   {"calibration_version", calibration_version_}, {"mode", "host"},
+                   {"lamp_on_host_us", lamp_on_host_us}, {"not_before_us", not_before_us},
+                   {"lamp_current_ma", current_ma ? nlohmann::json(*current_ma) : nlohmann::json()},
+                   {"step_ms", MsSince(t_step)}, {"camera", FrameMetaJson(frame->meta)}};
+    return std::move(frame->image);
+  }
+
+  bool Triggered() const { return ctx_.config->camera_trigger == CameraTrigger::kController; }
+
+  // A hardware-timed step's request: the lamp's settle, the trigger pulse and X-sync window.
+  TriggeredStepRequest StepRequest(int settle_ms) const {
+    TriggeredStepRequest q;
+    q.settle_ms = settle_ms;
+    q.trigger_pulse_us = ctx_.config->trigger_pulse_us;
+    q.xsync_timeout_ms = ctx_.config->xsync_timeout_ms;
+    q.frame_timeout_ms = ctx_.config->frame_timeout_ms;
+    return q;
+  }
+
+  // What ends a hardware-timed step's wait early: a stop, a lost link, an opened door.
+  Status StepAlive() const {
+    IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
+    if (ctx_.progress->door_open.load()) return MakeError(ErrorCode::kDevice, "the booth door opened", "gpio.door");
+    return OkStatus();
+  }
+
+  // LampOnce with camera_trigger "controller" (triggered_step.h): the controller times lamp,
+  // settle, trigger and X-sync; the dose record opens before RUN_SEQUENCE and closes with the
+  // controller's own on-time.  `*invalid`: STEP_DONE or the camera spoilt the frame.
+  Result<imaging::ImageU16> LampTriggered(const calib::BundleLamp& lamp, int rig_lamp, int index,
+                                          std::string* invalid) {
+    IMPASTO_RETURN_IF_ERROR(CheckAlive(ctx_));
+    const std::string what = FrameName(index, lamp.name);
+    const LampTiming timing = TimingFor(*ctx_.config, lamp.name);
+    TriggeredStepRequest q = StepRequest(timing.settle_ms);
+    q.lamp_mask = static_cast<uint16_t>(1u << rig_lamp);
+    q.lamp = lamp.name;
+    q.band = CurrentBandFor(*ctx_.config, lamp.name);
+    auto before_run = [&]() -> Status {
+      // The ledger's "on" record before the lamp can light, as in LampOnce.
+      if (ctx_.ledger) {
+        auto id = ctx_.ledger->BeginExposure({spec_.name, spec_.artwork, calibration_version_,
+                                              lamp.name, rig_lamp, lamp.illuminance_lux});
+        if (!id.ok()) return id.error();
+        ledger_id_ = *id;
+      }
+      LampExposure e;
+      e.lamp = lamp.name;
+      e.rig_lamp = rig_lamp;
+      e.illuminance_lux = lamp.illuminance_lux;
+      out_.exposures.push_back(e);
+      lit_since_ = Clock::now();
+      ctx_.progress->current_lamp = rig_lamp;
+      (void)ctx_.journal->Append("lamp_on", {{"job", spec_.name}, {"lamp", lamp.name}, {"rig_lamp", rig_lamp},
+                                             {"mode", "controller"}});
+      return OkStatus();
+    };
+    auto step = RunTriggeredStep(q, ctx_.rig, ctx_.link, camera_, before_run, [this] { return StepAlive(); });
+    ctx_.progress->current_lamp = -1;
+    if (!step.ok()) {
+      // RunTriggeredStep darkened the step; charge what may have been lit up to now.
+      if (lit_since_) {
+        out_.exposures.back().on_ms = MsSince(*lit_since_);
+        CloseExposure(MsSince(*lit_since_), std::nullopt);
+        lit_since_.reset();
+      }
+      if (!ctx_.rig->connected()) return RigError(ctx_, step.error(), what);
+      Error e = step.error();
+      e.message = what + ": " + e.message;
+      return e;
+    }
+    lit_since_.reset();
+    out_.exposures.back().on_ms = step->host_on_ms;
+    out_.exposures.back().controller_on_ms = step->controller_on_ms;
+    CloseExposure(step->host_on_ms, step->controller_on_ms);
+    frame_meta_ = {{"t_on", UtcNow()}, {"on_ms", step->host_on_ms}, {"settle_ms", timing.settle_ms},
+                   {"trigger_pulse_us", q.trigger_pulse_us}, {"xsync_timeout_ms", q.xsync_timeout_ms},
                    {"calibration_version", calibration_version_}};
-    return frame;
+    frame_meta_.update(step->Json());
+    if (!step->invalid.empty()) {
+      *invalid = step->invalid;
+      return MakeError(ErrorCode::kDevice, what + ": " + step->invalid, ctx_.config->rig);
+    }
+    return std::move(step->frame->image);
+  }
+
+  // The dark frame with camera_trigger "controller": a step with no lamp, so the camera is
+  // triggered as for every other frame; retaken like a lamp step when its X-sync fails.
+  Status DarkTriggered(const std::string& what) {
+    const TriggeredStepRequest q = StepRequest(ctx_.config->default_timing.settle_ms);
+    for (int attempt = 0;;) {
+      auto step = RunTriggeredStep(q, ctx_.rig, ctx_.link, camera_, [] { return OkStatus(); },
+                                   [this] { return StepAlive(); });
+      if (!step.ok()) {
+        Error e = step.error();
+        e.message = what + ": " + e.message + " (no lamp was lit)";
+        return e;
+      }
+      if (step->invalid.empty()) {
+        IMPASTO_RETURN_IF_ERROR(Check(step->frame->image, true, what, ""));
+        out_.frame_log.back().update(step->Json());
+        out_.dark = std::move(step->frame->image);
+        return OkStatus();
+      }
+      (void)ctx_.journal->Append("frame_invalidated", {{"job", spec_.name}, {"frame", what},
+                                                       {"cause", step->invalid}, {"attempt", attempt + 1}});
+      if (attempt++ >= ctx_.config->frame_retries) {
+        return MakeError(ErrorCode::kDevice, what + ": invalidated by " + step->invalid + ", " +
+                         std::to_string(attempt) + " time(s); not retaken further", ctx_.config->rig);
+      }
+      IMPASTO_RETURN_IF_ERROR(Rearm(what));
+    }
   }
 
   // A pause (the panel's) takes effect between steps: every lamp is off here, and the job
   // holds until resumed or stopped.  The controller stays armed (the loop keeps vouching).
+  // An open booth door holds the same way, for at most gpio.door.open_limit_s from its
+  // opening; past that the job fails naming the door.
   Status HoldWhilePaused() {
-    if (!ctx_.progress->pause.load()) return OkStatus();
-    (void)ctx_.journal->Append("paused", {{"job", spec_.name}});
+    auto holding = [this] { return ctx_.progress->pause.load() || ctx_.progress->door_open.load(); };
+    if (!holding()) return OkStatus();
+    (void)ctx_.journal->Append("paused", {{"job", spec_.name},
+                                          {"cause", ctx_.progress->door_open.load() ? "door open" : "pause"}});
     ctx_.progress->held = true;
     Status s = OkStatus();
-    while (ctx_.progress->pause.load() && s.ok()) {
+    while (holding() && s.ok()) {
       s = CheckAlive(ctx_);
+      if (s.ok()) s = DoorWithinLimit();
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     ctx_.progress->held = false;
@@ -245,16 +417,33 @@ class Capture {
     return OkStatus();
   }
 
+  Status DoorWithinLimit() const {
+    const std::optional<GpioConfig>& g = ctx_.config->gpio;
+    if (!g || !g->door || !ctx_.progress->door_open.load()) return OkStatus();
+    const int64_t open_ms = io::MonotonicUs() / 1000 - ctx_.progress->door_opened_ms.load();
+    if (open_ms <= int64_t{g->door_open_limit_s} * 1000) return OkStatus();
+    return MakeError(ErrorCode::kTimeout,
+                     "the booth door stayed open for more than " + std::to_string(g->door_open_limit_s) +
+                         " s (gpio.door.open_limit_s) during the capture; every lamp was off",
+                     "gpio.door (" + g->door->chip + " line " + std::to_string(g->door->line) + ")");
+  }
+
   // Checks a good frame, keeps it and writes it to the job's folder at once.
   Status Accept(const calib::BundleLamp& lamp, int rig_lamp, int index, imaging::ImageU16 frame) {
     const std::string what = FrameName(index, lamp.name);
     IMPASTO_RETURN_IF_ERROR(Check(frame, false, what, lamp.name));
     nlohmann::json meta = frame_meta_;
     meta["stats"] = out_.frame_log.back();
+    // The job's frame log carries what the camera and the controller said about the frame.
+    for (const char* key : {"mode", "step_ms", "lamp_on_host_us", "not_before_us", "lamp_current_ma",
+                            "controller_on_ms", "step_done", "camera", "trigger_to_exposure_us"}) {
+      if (frame_meta_.contains(key)) out_.frame_log.back()[key] = frame_meta_[key];
+    }
     IMPASTO_RETURN_IF_ERROR(SaveFrame(job_dir_, lamp.name, rig_lamp, index, frame, meta));
     (void)ctx_.journal->Append("frame_saved", {{"job", spec_.name}, {"frame", what},
                                                {"dir", FramesDir(job_dir_).string()}});
     out_.frames.push_back({lamp.name, rig_lamp, std::move(frame)});
+    if (ctx_.pipeline) IMPASTO_RETURN_IF_ERROR(ctx_.pipeline->Take(index, out_.frames.back()));
     ctx_.progress->lamps_done++;
     return OkStatus();
   }
@@ -451,7 +640,7 @@ Result<std::unique_ptr<capture::Camera>> MakeCamera(const std::string& spec) {
   return capture::MakeLibcameraCamera(arg);
 }
 
-JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
+JobOutcome CaptureJob(const ClaimedJob& job, const JobContext& ctx) {
   const auto t0 = Clock::now();
   JobOutcome out;
   out.result = {{"job_file", job.file}, {"started", UtcNow()}};
@@ -468,8 +657,10 @@ JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
   out.result["name"] = spec->name;
   out.result["artwork"] = spec->artwork;
   if (spec->resume) out.result["resumed"] = true;
-  auto bundle = calib::LoadBundle(ctx.config->calibration);
-  if (!bundle.ok()) return fail(bundle.error(), nullptr);
+  auto loaded = calib::LoadBundle(ctx.config->calibration);
+  if (!loaded.ok()) return fail(loaded.error(), nullptr);
+  // On the heap: the job's FramePipeline borrows it until the job's processing ends.
+  auto bundle = std::make_unique<calib::Bundle>(std::move(loaded).value());
   out.result["calibration_version"] = bundle->version_id;
   std::vector<int> lamp_index;
   if (spec->lamps.empty()) {
@@ -491,7 +682,10 @@ JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
   ctx.progress->phase = JobPhase::kCapturing;
   (void)ctx.journal->Append("capturing", {{"job", spec->name}, {"lamps", lamp_index.size()}});
   CaptureResult cap;
-  Status s = CaptureAll(ctx, *spec, *bundle, lamp_index, &cap);
+  auto pipeline = std::make_unique<FramePipeline>(*bundle, lamp_index, "impastod job " + spec->name);
+  JobContext capture_ctx = ctx;
+  capture_ctx.pipeline = pipeline.get();
+  Status s = CaptureAll(capture_ctx, *spec, *bundle, lamp_index, &cap);
   if (!s.ok() && cap.exposures.empty() && s.error().message.rfind(kNotStartedLatched, 0) == 0) {
     out.requeue = true;  // nothing was lit: not this job's failure
     return fail(s.error(), nullptr);
@@ -509,14 +703,16 @@ JobOutcome RunJob(const ClaimedJob& job, const JobContext& ctx) {
   out.result["capture_ms"] = cap.capture_ms;
   if (!s.ok()) return fail(s.error(), &cap);
   out.result["frames"] = cap.frame_log;
-  ctx.progress->phase = JobPhase::kProcessing;
-  (void)ctx.journal->Append("processing", {{"job", spec->name}});
-  const auto t_last_frame = Clock::now();
-  s = ProcessCapture(ctx, *spec, *bundle, std::move(cap), &out.result);
-  if (!s.ok()) return fail(s.error(), nullptr);
-  out.ok = true;
-  out.result["last_frame_to_archive_ms"] = MsSince(t_last_frame);
-  out.result["total_ms"] = MsSince(t0);
+  // Every frame is in: ProcessJob finishes the job, on the daemon's processing worker.
+  auto captured = std::make_shared<CapturedJob>();
+  captured->spec = std::move(*spec);
+  captured->bundle = std::move(bundle);
+  captured->pipeline = std::move(pipeline);
+  captured->capture = std::move(cap);
+  captured->result = out.result;
+  captured->started = t0;
+  captured->captured = Clock::now();
+  out.captured = std::move(captured);
   return out;
 }
 

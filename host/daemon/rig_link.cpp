@@ -80,6 +80,23 @@ bool RigLink::Drain(std::chrono::milliseconds timeout) {
   return cv_.wait_for(lock, timeout, [&] { return done_ >= target || stop_; });
 }
 
+void RigLink::BeginSequence() {
+  std::lock_guard<std::mutex> lock(mu_);
+  step_events_.clear();
+  sequence_active_ = true;
+}
+
+void RigLink::EndSequence() { sequence_active_ = false; }
+
+std::optional<rig::RigEvent> RigLink::WaitStepEvent(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(mu_);
+  if (!cv_.wait_for(lock, timeout, [&] { return stop_ || !step_events_.empty(); })) return std::nullopt;
+  if (step_events_.empty()) return std::nullopt;
+  rig::RigEvent e = std::move(step_events_.front());
+  step_events_.pop_front();
+  return e;
+}
+
 void RigLink::ConnectOnce() {
   auto c = rig::RigClient::Connect(options_.rig);
   if (!c.ok()) {
@@ -152,6 +169,12 @@ void RigLink::Loop() {
             e->kind == Kind::kEventGap) {
           disturbances_++;
           note_("rig_event", rig::DescribeEvent(*e));
+        } else if (e->kind == Kind::kStepDone || e->kind == Kind::kSequenceDone) {
+          std::lock_guard<std::mutex> lock(mu_);
+          // Bounded: nobody waits outside a sequence, and 64 is two whole 32-step sequences.
+          if (step_events_.size() >= 64) step_events_.pop_front();
+          step_events_.push_back(std::move(*e));
+          cv_.notify_all();
         }
       }
       if (SteadyClock::now() >= next_status) {
@@ -163,7 +186,8 @@ void RigLink::Loop() {
     {
       std::unique_lock<std::mutex> lock(mu_);
       if (requests_.empty()) {
-        cv_.wait_for(lock, std::chrono::milliseconds(20), [&] { return stop_ || !requests_.empty(); });
+        const auto period = std::chrono::milliseconds(sequence_active_ ? 2 : 20);
+        cv_.wait_for(lock, period, [&] { return stop_ || !requests_.empty(); });
       }
       if (!requests_.empty()) {
         request = std::move(requests_.front());

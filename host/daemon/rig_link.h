@@ -3,7 +3,9 @@
 // taking its events and switching lamps off on request all happen here; the loop reads a
 // snapshot and posts requests.  The job worker talks to the client directly (every command
 // has bounded retries) and watches `disturbances()` to learn that an event (an MCU reset, a
-// shutdown, a lost link) happened during its step.
+// shutdown, a lost link) happened during its step.  The sequencer's own events (STEP_DONE,
+// SEQUENCE_DONE) are taken here too, since this thread drains the client's event queue, and
+// are handed to the worker through WaitStepEvent().
 #pragma once
 
 #include <atomic>
@@ -13,6 +15,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -71,6 +74,14 @@ class RigLink {
   // Waits until the lamps-off requests posted so far were carried out, at most `timeout`.
   bool Drain(std::chrono::milliseconds timeout);
 
+  // The sequencer's events for the job worker.  BeginSequence() forgets those still queued
+  // (an earlier sequence's) and makes the link thread look at the client every 2 ms instead of
+  // 20 ms until EndSequence(), so a STEP_DONE reaches the worker within a few ms.
+  void BeginSequence();
+  void EndSequence();
+  // The next STEP_DONE or SEQUENCE_DONE, or nullopt after `timeout`.
+  std::optional<rig::RigEvent> WaitStepEvent(std::chrono::milliseconds timeout);
+
  private:
   void Loop();
   void ConnectOnce();
@@ -83,6 +94,8 @@ class RigLink {
   std::shared_ptr<rig::RigClient> client_;
   ControllerSnapshot snapshot_;
   std::deque<std::function<void()>> requests_;
+  std::deque<rig::RigEvent> step_events_;  // STEP_DONE / SEQUENCE_DONE, oldest first
+  std::atomic<bool> sequence_active_{false};
   uint64_t posted_ = 0, done_ = 0;
   std::atomic<uint64_t> disturbances_{0};
   std::atomic<int64_t> loop_alive_us_{0};

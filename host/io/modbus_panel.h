@@ -118,6 +118,9 @@ enum class BoothState : uint16_t {
   kFault = 3,
   kStopping = 4,
   kPaused = 5,  // v2: a job held by a pause command, lamps off
+  // v2, appended: the booth's door switch (the daemon's gpio.door) is open: lamps off, a
+  // running capture held, no job claimed.  Wins over every state but stopping.
+  kDoorOpen = 6,
 };
 
 // Lamp register value meaning "no lamp on"; lamps 0..8 are served as 1..9.

@@ -188,8 +188,10 @@ TEST(ModbusPanelMapTest, ResultFaultAndStateCodesMatchTheirTables) {
     EXPECT_EQ(fault_rows[i][1], causes[i].second);
   }
   const std::vector<Row> states = Table(text, "| code | state |");
-  ASSERT_EQ(states.size(), 6u);
+  ASSERT_EQ(states.size(), 7u);
   EXPECT_EQ(std::stoi(states[5][0]), static_cast<int>(BoothState::kPaused));
+  EXPECT_EQ(std::stoi(states[6][0]), static_cast<int>(BoothState::kDoorOpen));
+  EXPECT_EQ(states[6][1].rfind("door open", 0), 0u) << states[6][1];
   // The controller's values are the lamp-controller protocol's own (protocol/messages.h).
   const std::vector<Row> controller =
       Table(text, "| `controller_state` | | `controller_reason` | |");

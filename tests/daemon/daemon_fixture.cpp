@@ -138,7 +138,7 @@ void BoothTest::SetUp() {
   link_ = (dir_ / "fw.sock").string();
   control_ = (dir_ / "fw-control.sock").string();
   const std::string cmd = std::string("'") + IMPASTO_CLI + "' simulate --out '" + stack_dir_.string() +
-                          "' --size 160x120 --seed 1 > '" + (dir_ / "simulate.log").string() + "' 2>&1";
+                          "' --size " + sim_size_ + " --seed 1 > '" + (dir_ / "simulate.log").string() + "' 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   auto st = imaging::ReadStack(stack_dir_);
   ASSERT_TRUE(st.ok()) << st.error().ToString();

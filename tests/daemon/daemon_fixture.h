@@ -65,6 +65,9 @@ class BoothTest : public ::testing::Test {
   bool PollPanel(Pred pred, std::chrono::milliseconds timeout);
   std::string DaemonLog() const;
 
+  // The simulated painting's size: a fixture deriving from this one may set it in its
+  // constructor (SetUp reads it).
+  std::string sim_size_ = "160x120";
   std::filesystem::path dir_;
   std::filesystem::path stack_dir_, camera_dir_, bundle_root_, spool_, out_;
   std::string version_id_;
