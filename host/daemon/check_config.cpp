@@ -19,9 +19,11 @@
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "daemon/booth_gpio.h"
 #include "rig/transport.h"
 
 namespace impasto::daemon {
@@ -311,6 +313,27 @@ ConfigCheck CheckModbus(const std::string& address, int port) {
   }
 }
 
+// The booth's own lines (door, light, trigger), opened as the daemon opens them and released
+// at once; the outputs are driven inactive meanwhile, which is what the daemon does at start.
+ConfigCheck CheckGpio(const std::optional<GpioConfig>& gpio) {
+  const std::string item = "gpio";
+  if (!gpio) return Ok(item, "no gpio section: no door switch, status light or trigger on the host");
+  auto describe = [&](const char* role, const std::optional<GpioLine>& l) -> std::string {
+    if (!l) return "";
+    const std::string chip = l->chip.empty() ? gpio->chip : l->chip;
+    return std::string(role) + " " + chip + " line " + std::to_string(l->line) +
+           (l->active_low ? " (active low)" : "") + "; ";
+  };
+  const std::string lines = describe("door", gpio->door) + describe("light", gpio->light) +
+                            describe("trigger", gpio->trigger);
+  auto opened = BoothGpio::Open(*gpio);
+  if (!opened.ok()) {
+    return Fail(item, opened.error().ToString() +
+                          " (in use by the running impastod? then this is expected)");
+  }
+  return Ok(item, lines.empty() ? "a gpio section with no lines" : "opened " + lines.substr(0, lines.size() - 2));
+}
+
 ConfigCheck CheckUser() {
   std::vector<gid_t> groups{::getegid()};
   std::vector<gid_t> extra(static_cast<size_t>(std::max(0, ::getgroups(0, nullptr))));
@@ -355,6 +378,7 @@ std::vector<ConfigCheck> CheckConfig(const DaemonConfig& config) {
       CheckFolder("spool", config.spool, SpoolSubfolders(config.spool), {"journal.jsonl"}));
   out.push_back(CheckFolder("output", config.output, {}, {"dose.jsonl"}));
   out.push_back(CheckModbus(config.modbus_address, config.modbus_port));
+  out.push_back(CheckGpio(config.gpio));
   return out;
 }
 

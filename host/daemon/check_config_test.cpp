@@ -93,12 +93,30 @@ TEST_F(CheckConfigTest, AWorkingSetupIsOkInEveryItem) {
   std::vector<std::string> items;
   for (const ConfigCheck& c : checks) items.push_back(c.item);
   EXPECT_EQ(items, (std::vector<std::string>{"config", "user", "rig", "camera", "calibration",
-                                             "spool", "output", "modbus"}));
+                                             "spool", "output", "modbus", "gpio"}));
   EXPECT_NE(Item("calibration").detail.find("current -> v1"), std::string::npos);
   EXPECT_NE(Item("spool").detail.find("will create it in " + dir_.string()), std::string::npos);
   EXPECT_NE(Item("output").detail.find("MB free"), std::string::npos);
   EXPECT_FALSE(fs::exists(dir_ / "spool"));  // a check creates nothing
   EXPECT_TRUE(fs::is_empty(dir_ / "out"));   // and leaves no probe file behind
+}
+
+// The booth's host-side lines are opened as the daemon would open them: a door line that is
+// not there fails naming its role and line; one that is there is listed.
+TEST_F(CheckConfigTest, GpioLinesAreOpenedAndAMissingOneFailsNamingIt) {
+  fs::create_directories(dir_ / "lines");
+  GpioConfig g;
+  g.chip = "fake:" + (dir_ / "lines").string();
+  g.door = GpioLine{g.chip, 17, true};
+  config_.gpio = g;
+  const ConfigCheck missing = Item("gpio");
+  EXPECT_FALSE(missing.ok);
+  EXPECT_NE(missing.detail.find("gpio.door"), std::string::npos) << missing.detail;
+  std::ofstream(dir_ / "lines" / "17") << "1\n";
+  const ConfigCheck present = Item("gpio");
+  EXPECT_TRUE(present.ok) << present.detail;
+  EXPECT_NE(present.detail.find("door " + g.chip + " line 17 (active low)"), std::string::npos)
+      << present.detail;
 }
 
 TEST_F(CheckConfigTest, MissingCalibrationFailsNamingThePath) {
