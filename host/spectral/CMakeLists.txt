@@ -1,5 +1,6 @@
 # The spectral and colour core: grids, spectra, table loading, colorimetry.  Every other host
-# library builds on it; it depends only on common and Eigen (nlohmann_json reads sidecars).
+# library builds on it; it depends only on common and Eigen (nlohmann_json reads sidecars;
+# OpenSSL's libcrypto computes the tables' SHA-256).
 impasto_library(impasto_spectral
   SOURCES
     spectrum.cpp
@@ -12,7 +13,7 @@ impasto_library(impasto_spectral
     rgb.cpp
     cct_illuminants.cpp
   DEPS impasto_common Eigen3::Eigen
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json OpenSSL::Crypto)
 
 impasto_test(impasto_spectral_test
   SOURCES
