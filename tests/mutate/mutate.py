@@ -52,7 +52,9 @@ def sync_tree(dest: Path):
         if dst.is_file() and filecmp.cmp(src, dst, shallow=False):
             continue
         dst.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copy2(src, dst)
+        # A fresh mtime, not the source's: ninja must see the copy as newer than the objects
+        # built from the previous copy, whatever the working tree's file times are.
+        shutil.copy(src, dst)
     for path in dest.rglob("*"):
         if path.is_file() and str(path.relative_to(dest)) not in wanted:
             path.unlink()
