@@ -26,6 +26,10 @@ Status WriteLpFile(const std::vector<LpEntry>& entries, const std::filesystem::p
 
 namespace {
 
+// What std::isspace (and so operator>> on a string) counts as whitespace in the C locale.
+constexpr const char* kSpace = " \t\n\v\f\r";
+constexpr double kMaxImages = 10000;
+
 bool ParseDouble(const std::string& s, double* v) {
   if (s.empty()) return false;
   char* end = nullptr;
@@ -51,7 +55,10 @@ Result<std::vector<LpEntry>> ParseLp(const std::string& text, const std::string&
     if (tok.empty()) continue;
     if (count < 0) {
       double c = 0.0;
-      if (tok.size() != 1 || !ParseDouble(tok[0], &c) || c < 1 || c != std::floor(c)) {
+      // The upper bound keeps the cast to long defined (a count of 1e300 was undefined
+      // behaviour); it is imaging/rti_lp.cpp's limit too.
+      if (tok.size() != 1 || !ParseDouble(tok[0], &c) || c < 1 || c > kMaxImages ||
+          c != std::floor(c)) {
         return MakeError(ErrorCode::kParse, "first line must be the number of images", at);
       }
       count = static_cast<long>(c);
@@ -75,14 +82,16 @@ Result<std::vector<LpEntry>> ParseLp(const std::string& text, const std::string&
     if (!std::isfinite(norm) || norm < 1e-9) {
       return MakeError(ErrorCode::kParse, "the light direction is zero or not finite", at);
     }
-    // The name is the line up to the first of the three trailing numbers, trimmed.
+    // The name is the line up to the first of the three trailing numbers, trimmed.  The
+    // whitespace is the tokenizer's (operator>>: also \r, \v, \f), or a line the tokens
+    // split at a '\r' left no name and substr threw.
     std::string name = line;
     for (int k = 0; k < 3; ++k) {
-      name = name.substr(0, name.find_last_not_of(" \t") + 1);
-      name = name.substr(0, name.find_last_of(" \t") + 1);
+      name = name.substr(0, name.find_last_not_of(kSpace) + 1);
+      name = name.substr(0, name.find_last_of(kSpace) + 1);
     }
-    name = name.substr(name.find_first_not_of(" \t"));
-    name = name.substr(0, name.find_last_not_of(" \t") + 1);
+    name = name.substr(name.find_first_not_of(kSpace));
+    name = name.substr(0, name.find_last_not_of(kSpace) + 1);
     out.push_back(LpEntry{name, d / norm});
   }
   if (count < 0) return MakeError(ErrorCode::kParse, "empty .lp file", where);

@@ -31,6 +31,27 @@ TEST(LpFile, ErrorsNameTheLine) {
   EXPECT_EQ(zero.error().where, "f.lp:2");
 }
 
+// Regression (found by tests/fuzz/fuzz_lp_file): the tokens split at '\r' and other
+// whitespace but the name was trimmed at ' ' and '\t' only, so a line whose name and
+// numbers were separated by a '\r' left an empty name and std::out_of_range escaped.
+TEST(LpFile, NameSeparatedByCarriageReturnIsKept) {
+  auto lp = ParseLp("1\na.jpg\r\r0 0 1\n", "f.lp");
+  ASSERT_TRUE(lp.ok()) << lp.error().ToString();
+  ASSERT_EQ(lp->size(), 1u);
+  EXPECT_EQ((*lp)[0].file, "a.jpg");
+  auto vtab = ParseLp("1\nmy photo\v0 0 1\n", "f.lp");
+  ASSERT_TRUE(vtab.ok()) << vtab.error().ToString();
+  EXPECT_EQ((*vtab)[0].file, "my photo");
+}
+
+// Regression (found by tests/fuzz/fuzz_lp_file): a count beyond long's range was cast to
+// long (undefined behaviour); counts above 10000 are refused, naming line 1.
+TEST(LpFile, HugeCountIsRefused) {
+  auto lp = ParseLp("1e300\na.jpg 0 0 1\n", "f.lp");
+  ASSERT_FALSE(lp.ok());
+  EXPECT_EQ(lp.error().where, "f.lp:1");
+}
+
 // A real .lp written by RTI tools (RealRTI item6, 48 lights): parsed whole, the count on
 // line 1 honoured, every direction in the upper hemisphere (lamps above the object).
 TEST(LpFile, ReadsRealRtiFile) {

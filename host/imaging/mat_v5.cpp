@@ -144,7 +144,11 @@ Result<MatArray> ParseMatrix(Bytes m, const std::string& where, bool& numeric) {
     const auto d = static_cast<int32_t>(Le32(dims.data, i));
     if (d < 0) return MakeError(ErrorCode::kParse, "negative array dimension", where);
     a.dims.push_back(d);
-    count *= static_cast<size_t>(d);
+    // Dimensions whose product wraps around could match the stored values' count and pass
+    // off an array whose dims do not describe its data.
+    if (__builtin_mul_overflow(count, static_cast<size_t>(d), &count)) {
+      return MakeError(ErrorCode::kParse, "array dimensions overflow", where);
+    }
   }
   IMPASTO_ASSIGN_OR_RETURN(const Element name, ReadElement(m, dims.next, where));
   if (name.type != kMiInt8) return MakeError(ErrorCode::kParse, "array name missing", where);
@@ -165,12 +169,14 @@ Result<MatArray> ParseMatrix(Bytes m, const std::string& where, bool& numeric) {
 }  // namespace
 
 Result<MatArray> ReadMatArray(const fs::path& path, std::string_view name) {
-  const std::string where = path.string();
   std::ifstream f(path, std::ios::binary);
-  if (!f) return MakeError(ErrorCode::kNotFound, "cannot open MAT-file", where);
+  if (!f) return MakeError(ErrorCode::kNotFound, "cannot open MAT-file", path.string());
   const std::vector<uint8_t> file((std::istreambuf_iterator<char>(f)),
                                   std::istreambuf_iterator<char>());
-  const Bytes b(file);
+  return ParseMatArray(file, name, path.string());
+}
+
+Result<MatArray> ParseMatArray(Bytes b, std::string_view name, const std::string& where) {
   // Header (§1 "MAT-File Header Format"): 116 bytes text, 8 subsystem, version 0x0100,
   // endian indicator "IM" as written by a little-endian machine.
   if (b.size() < kHeaderBytes || std::memcmp(b.data(), "MATLAB", 6) != 0) {

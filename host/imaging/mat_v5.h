@@ -4,7 +4,9 @@
 // are skipped when looking a name up, and refused when asked for by name.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
+#include <span>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -23,6 +25,9 @@ struct MatArray {
 // The numeric array called `name` (an empty name: the first numeric array in the file).
 // Errors name the file and, where it applies, the variable.
 Result<MatArray> ReadMatArray(const std::filesystem::path& path, std::string_view name = {});
+// The same from the file's bytes; `where` names them in errors (ReadMatArray passes the path).
+Result<MatArray> ParseMatArray(std::span<const uint8_t> bytes, std::string_view name,
+                               const std::string& where);
 
 // DiLiGenT's Normal_gt.mat: one H×W×3 double array of unit normals (zero outside the mask),
 // column-major.  Returned as a W×H 3-channel ImageF, pixel (x, y) = MATLAB (y+1, x+1, :),

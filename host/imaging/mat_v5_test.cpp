@@ -102,6 +102,19 @@ std::vector<double> Ramp() {
   return v;
 }
 
+// Regression (found by tests/fuzz/fuzz_mat_v5): the dimensions' product was computed in
+// size_t without an overflow check, so dims 65536^4 (2^64, wrapped to 0) passed as an
+// array of 0 values whose dims did not describe its data.
+TEST(MatV5Test, DimensionsWhoseProductOverflowsAreRefused) {
+  Bytes file = Header();
+  const Bytes m = Matrix("big", {65536, 65536, 65536, 65536}, {}, false);
+  file.insert(file.end(), m.begin(), m.end());
+  auto a = ParseMatArray(file, {}, "big.mat");
+  ASSERT_FALSE(a.ok());
+  EXPECT_EQ(a.error().where, "big.mat");
+  EXPECT_NE(a.error().message.find("overflow"), std::string::npos) << a.error().message;
+}
+
 TEST(MatV5Test, CompressedDoubleArrayMapsColumnMajorToPixels) {
   testing_util::TempDir dir("mat_ramp");
   Bytes file = Header();

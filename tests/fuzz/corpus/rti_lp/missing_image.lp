@@ -1,0 +1,2 @@
+1
+missing.jpg 0 0 1
