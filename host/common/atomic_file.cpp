@@ -1,8 +1,10 @@
 #include "common/atomic_file.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -145,6 +147,51 @@ Status RenameNoReplace(const fs::path& from, const fs::path& to) {
   std::error_code ec;
   if (fs::equivalent(DirOf(to), DirOf(from), ec)) return OkStatus();
   return FsyncDir(DirOf(from));
+}
+
+namespace {
+
+// The PID in a temporary's name (TempNameFor: "." + stem + ".tmp" + pid + "_" + tag + ext);
+// 0 when the name is not one of ours.
+pid_t TemporaryOwner(const std::string& name) {
+  if (name.size() < 2 || name[0] != '.') return 0;
+  const size_t at = name.rfind(".tmp");
+  if (at == std::string::npos || at == 0) return 0;
+  size_t i = at + 4;
+  pid_t pid = 0;
+  size_t digits = 0;
+  while (i < name.size() && std::isdigit(static_cast<unsigned char>(name[i])) && digits < 9) {
+    pid = pid * 10 + (name[i] - '0');
+    ++i, ++digits;
+  }
+  if (digits == 0 || i >= name.size() || name[i] != '_') return 0;
+  ++i;
+  size_t tag_digits = 0;
+  while (i < name.size() && std::isdigit(static_cast<unsigned char>(name[i]))) ++i, ++tag_digits;
+  if (tag_digits == 0 || (i < name.size() && name[i] != '.')) return 0;
+  return pid;
+}
+
+}  // namespace
+
+Result<int> RemoveAbandonedTemporaries(const fs::path& dir) {
+  std::error_code ec;
+  fs::directory_iterator it(dir, ec);
+  if (ec) {
+    if (ec == std::errc::no_such_file_or_directory) return 0;
+    return MakeError(ErrorCode::kIo, "cannot list: " + ec.message(), dir.string());
+  }
+  int removed = 0;
+  for (const fs::directory_entry& e : it) {
+    if (!e.is_regular_file(ec)) continue;
+    const pid_t pid = TemporaryOwner(e.path().filename().string());
+    if (pid <= 0) continue;
+    // Alive (or not ours to signal): kept.  Only "no such process" proves it abandoned.
+    if (::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    if (fs::remove(e.path(), ec)) ++removed;
+  }
+  if (removed > 0) IMPASTO_RETURN_IF_ERROR(FsyncDir(dir));
+  return removed;
 }
 
 AtomicOutput::AtomicOutput(fs::path target)

@@ -35,6 +35,11 @@ Status FsyncDir(const std::filesystem::path& dir);
 // succeeded but an fsync failed, the file is at `to` and the error is kIo.
 Status RenameNoReplace(const std::filesystem::path& from, const std::filesystem::path& to);
 
+// Removes the temporaries (".NAME.tmpPID_TAG.EXT", as every writer here names them) that a
+// process killed mid-write left in `dir` (not recursive): only those whose PID is no live
+// process, so a writer at work is never disturbed.  Returns how many were removed.
+Result<int> RemoveAbandonedTemporaries(const std::filesystem::path& dir);
+
 // For writers that need a file name (OpenImageIO): hands out a temporary path beside the
 // target; Commit() fsyncs it, renames it into place and fsyncs the directory; the destructor
 // removes it if never committed.

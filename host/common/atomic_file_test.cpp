@@ -1,6 +1,7 @@
 #include "common/atomic_file.h"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <fstream>
@@ -132,6 +133,43 @@ TEST(AtomicFile, CommittedOutputReplacesTheTarget) {
   EXPECT_EQ(Read(target), "new");
   EXPECT_EQ(EntriesIn(dir), 1);
   fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace impasto
+
+namespace impasto {
+namespace {
+
+// Only our own temporaries whose writer is gone: a live PID's, the real file and other
+// dot-files stay.
+TEST(AtomicFile, AbandonedTemporariesAreRemovedAndLiveOnesKept) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("impasto_sweep_" + std::to_string(::getpid()));
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const pid_t child = fork();
+  if (child == 0) _exit(0);
+  waitpid(child, nullptr, 0);  // its PID is now no process
+  const std::string dead = std::to_string(child), live = std::to_string(::getpid());
+  for (const std::string& name : {".painting.tmp" + dead + "_123.exr", ".01_TOP.tmp" + dead + "_9.tif",
+                                  ".painting.tmp" + live + "_5.exr", std::string("painting.exr"),
+                                  std::string(".hidden"), std::string(".x.tmp12ab_3.exr"),
+                                  ".x.tmp" + dead + "_.exr"}) {
+    std::ofstream(dir / name) << "x";
+  }
+  auto removed = RemoveAbandonedTemporaries(dir);
+  ASSERT_TRUE(removed.ok()) << removed.error().ToString();
+  EXPECT_EQ(*removed, 2);
+  EXPECT_FALSE(std::filesystem::exists(dir / (".painting.tmp" + dead + "_123.exr")));
+  EXPECT_FALSE(std::filesystem::exists(dir / (".01_TOP.tmp" + dead + "_9.tif")));
+  for (const std::string& kept : {".painting.tmp" + live + "_5.exr", std::string("painting.exr"),
+                                  std::string(".hidden"), std::string(".x.tmp12ab_3.exr"),
+                                  ".x.tmp" + dead + "_.exr"}) {
+    EXPECT_TRUE(std::filesystem::exists(dir / kept)) << kept;
+  }
+  EXPECT_EQ(*RemoveAbandonedTemporaries(dir / "missing"), 0);
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "common/atomic_file.h"
 #include "daemon/frame_store.h"
 #include "daemon/log.h"
 #include "protocol/messages.h"
@@ -89,6 +90,7 @@ Status Daemon::Start() {
       // who decides whether to resume it.
       auto spec = ReadJobFile(j.path, j.file);
       if (spec.ok()) {
+        SweepJobOutput(spec->name);  // what the dead daemon was writing is no file
         result["name"] = spec->name;
         result["artwork"] = spec->artwork;
         result["frames_saved"] = SavedFrameLamps(config_.output / spec->name);
@@ -150,6 +152,22 @@ void Daemon::OnDoor(bool open) {
   log::Warn(std::string("booth door ") + (open ? "opened: lamps off, capture held" : "closed"));
 }
 
+// A kill -9 in the middle of an atomic write leaves its temporary (".painting.tmpPID_N.exr")
+// beside the real name; a job's folders are swept when it is found interrupted and before it
+// runs, so no partial file outlives the crash that made it.
+void Daemon::SweepJobOutput(const std::string& job_name) {
+  const std::filesystem::path job_dir = config_.output / job_name;
+  for (const std::filesystem::path& dir : {job_dir, FramesDir(job_dir)}) {
+    auto removed = RemoveAbandonedTemporaries(dir);
+    if (!removed.ok()) {
+      log::Warn("cannot sweep " + dir.string() + ": " + removed.error().ToString());
+    } else if (*removed > 0) {
+      Note("temporaries_removed", {{"dir", dir.string()}, {"count", *removed}});
+      log::Info(std::to_string(*removed) + " temporary file(s) a crash left in " + dir.string() + " removed");
+    }
+  }
+}
+
 bool Daemon::ReadyForJob() {
   const ControllerSnapshot c = link_->Snapshot();
   if (fault_latched_) return false;
@@ -199,6 +217,7 @@ void Daemon::StartNextJob() {
   } else if (spec.ok()) {
     collision = OutputCollision(config_.output / spec->name, spec->resume);
   }
+  if (collision.empty() && spec.ok()) SweepJobOutput(spec->name);
   if (!collision.empty()) {
     const Error e = MakeError(ErrorCode::kInvalidArgument, "refused: " + collision, job.file);
     const Status s = spool_->Refuse(job, {{"job_file", job.file}, {"error", ErrorJson(e)}});

@@ -54,6 +54,7 @@ class Daemon {
   void RefreshArtworkDose();
   void StartNextJob();
   // Whether a job may be claimed now; sets fault_reason_ when the booth is in fault.
+  void SweepJobOutput(const std::string& job_name);
   bool ReadyForJob();
   void RecordOutcome(const JobOutcome& out);
   // The capture worker's job: a failure is filed; a captured one the capture worker has

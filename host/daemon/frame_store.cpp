@@ -91,7 +91,10 @@ nlohmann::json SavedFrameLamps(const std::filesystem::path& job_dir) {
 
 std::string OutputCollision(const std::filesystem::path& job_dir, bool resume) {
   std::error_code ec;
-  if (std::filesystem::exists(job_dir / "painting.exr", ec)) {
+  // A resumed job may find its own archive: the run it resumes was stopped after writing it
+  // and before filing the job.  Its frames are all there; processing them again replaces the
+  // archive atomically with the same result, and the job is filed.
+  if (!resume && std::filesystem::exists(job_dir / "painting.exr", ec)) {
     return "its output " + (job_dir / "painting.exr").string() + " already exists (a job of that name completed)";
   }
   if (!resume && std::filesystem::exists(FramesDir(job_dir), ec)) {

@@ -46,8 +46,9 @@ Result<std::vector<SavedFrame>> ListSavedFrames(const std::filesystem::path& job
 // The lamp names saved so far (for the interrupted job's record); [] when none.
 nlohmann::json SavedFrameLamps(const std::filesystem::path& job_dir);
 
-// "" when a job may write into `job_dir`; else why not: an archive already there (a job of
-// that name completed), or a folder with frames from another job while `resume` is false.
+// "" when a job may write into `job_dir`; else why not, when `resume` is false: an archive
+// already there (a job of that name completed), or a folder with frames from another job.  A
+// resumed job may find both (its own run stopped before filing it).
 std::string OutputCollision(const std::filesystem::path& job_dir, bool resume);
 
 }  // namespace impasto::daemon

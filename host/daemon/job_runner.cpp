@@ -100,6 +100,9 @@ class Capture {
         Abandon();  // lamps off from here too (the loop's request may have raced our lamp-on)
         continue;
       }
+      // The spoilt attempt ends here: lamps off and its exposure closed, charged up to now (a
+      // retake opens its own; an attempt cut by an MCU reset must not stay open in the ledger).
+      Abandon();
       if (attempt++ >= ctx_.config->frame_retries) {
         return MakeError(ErrorCode::kDevice, what + ": invalidated by " + invalid + ", " +
                          std::to_string(attempt) + " time(s); not retaken further", ctx_.config->rig);
@@ -204,7 +207,7 @@ class Capture {
     }
     out_.exposures.push_back(e);
     const auto t_request = Clock::now();
-    if (Status s = ctx_.rig->SetLamp(rig_lamp, true); !s.ok()) {
+    if (Status s = SwitchOnAfterRest(rig_lamp); !s.ok()) {
       // Refused (a NAK on a live link): the lamp never lit.  Otherwise the command may have
       // reached the controller: the time counts as lit.
       if (ctx_.rig->connected() && s.error().code == ErrorCode::kDevice) {
@@ -227,7 +230,17 @@ class Capture {
     // with a dead sensor the controller's stuck-lamp guard is blind (firmware/README.md).
     // 50 mA is the firmware's own "current low" figure.
     std::optional<uint16_t> current_ma;
-    if (auto st = ctx_.rig->GetStatus(); st.ok()) current_ma = st->lamp_current_ma;
+    if (auto st = ctx_.rig->GetStatus(); st.ok()) {
+      // Only a lamp the controller says is lit can be judged by its current: one it has put
+      // out (a reset, a latch, a lost heartbeat) reads 0 mA without being blown, and that
+      // exposure is spoilt, not failed: retaken like any controller event.
+      if ((st->lamp_mask & (1u << rig_lamp)) == 0 || st->state == IMPASTO_STATE_SHUTDOWN) {
+        *invalid = "the controller reports lamp " + lamp.name + " dark during its exposure (" +
+                   std::string(impasto_state_name(st->state)) + ")";
+        return MakeError(ErrorCode::kDevice, *invalid, ctx_.config->rig);
+      }
+      current_ma = st->lamp_current_ma;
+    }
     if (current_ma && *current_ma < 50) {
       return MakeError(ErrorCode::kDevice,
                        "lamp " + lamp.name + " is lit but the controller reads " +
@@ -450,6 +463,21 @@ class Capture {
 
   // After an invalidated step: a latched controller cannot be cleared by the daemon (a
   // person must look); otherwise re-arm and retake.
+  // SET_LAMP on, waiting out the lamp's minimum off-time when the controller says it is still
+  // resting (a retake right after an MCU reset or a spoilt attempt): the firmware's rule, not
+  // a fault.  At most 5 s, beyond any rest a booth configures (FW_MIN_OFF_FLOOR_MS is 200 ms).
+  Status SwitchOnAfterRest(int rig_lamp) {
+    const std::string resting = impasto_nak_reason_name(IMPASTO_NAK_LAMP_RESTING);
+    const auto give_up = Clock::now() + std::chrono::seconds(5);
+    while (true) {
+      Status s = ctx_.rig->SetLamp(rig_lamp, true);
+      if (s.ok() || s.error().message.find(resting) == std::string::npos || Clock::now() >= give_up) {
+        return s;
+      }
+      IMPASTO_RETURN_IF_ERROR(Wait(ctx_, 50.0));
+    }
+  }
+
   Status Rearm(const std::string& what) {
     auto st = ctx_.rig->GetStatus();
     if (!st.ok()) return RigError(ctx_, st.error(), "reading the controller after " + what);

@@ -7,6 +7,7 @@
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/un.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -413,6 +414,77 @@ TEST_F(BoothTest, HalfMovedInterruptedJobDoesNotStopTheNextStart) {
   ASSERT_FALSE(WaitResult("after", milliseconds(30000), &ok).is_null()) << DaemonLog();
   EXPECT_TRUE(ok);
   EXPECT_TRUE(fs::exists(spool_ / "running" / "torn.json"));
+}
+
+}  // namespace
+}  // namespace impasto::daemon_test
+
+namespace impasto::daemon_test {
+namespace {
+
+pid_t DeadPid() {
+  const pid_t pid = fork();
+  if (pid == 0) _exit(0);
+  waitpid(pid, nullptr, 0);
+  return pid;
+}
+
+// A kill -9 after the archive was written and before the job was filed (found by the soak):
+// the restarted daemon moves the job to interrupted/ and removes the temporary the kill left
+// beside the archive; resumed, the job reuses all its frames, writes its archive again and is
+// filed done, not refused as "a job of that name completed".
+TEST_F(BoothTest, KilledAfterItsArchiveTheResumedJobIsFiledDone) {
+  ASSERT_TRUE(StartDaemon());
+  DropJob("whole");
+  bool ok = false;
+  ASSERT_FALSE(WaitResult("whole", milliseconds(30000), &ok).is_null()) << DaemonLog();
+  ASSERT_TRUE(ok);
+  daemon_.Stop();
+  // The state the kill leaves: every frame and the archive on disk, the job still running.
+  fs::copy(out_ / "whole", out_ / "late", fs::copy_options::recursive);
+  const fs::path temp = out_ / "late" / (".painting.tmp" + std::to_string(DeadPid()) + "_7.exr");
+  std::ofstream(temp) << "half an archive";
+  const fs::path live_temp = out_ / "late" / (".painting.tmp" + std::to_string(::getpid()) + "_8.exr");
+  std::ofstream(live_temp) << "a writer at work";
+  fs::create_directories(spool_ / "running");
+  std::ofstream(spool_ / "running" / "late.json") << R"({"name": "late"})";
+  ASSERT_TRUE(StartDaemon()) << DaemonLog();
+  EXPECT_TRUE(fs::exists(spool_ / "interrupted" / "late.json"));
+  EXPECT_FALSE(fs::exists(temp)) << "the temporary a kill left must be removed";
+  EXPECT_TRUE(fs::exists(live_temp)) << "a live process's temporary is not ours to remove";
+  fs::remove(live_temp);
+  std::string out;
+  ASSERT_EQ(Cli("booth resume late --spool '" + spool_.string() + "'", &out), 0) << out;
+  nlohmann::json r = WaitResult("late", milliseconds(30000), &ok);
+  ASSERT_FALSE(r.is_null()) << DaemonLog();
+  EXPECT_TRUE(ok) << r.dump(2);
+  EXPECT_EQ(r["frames_reused"].size(), 9u) << r.dump(2);
+  EXPECT_TRUE(fs::exists(out_ / "late" / "painting.exr"));
+}
+
+// An MCU reset right after a lamp switched off makes the retake's lamp rest its minimum
+// off-time first (found by the soak with a short settle): the retake waits it out instead of
+// failing the job, and the spoilt attempt's exposure is closed in the ledger, not left open.
+TEST_F(BoothTest, RetakeAfterAResetWaitsOutTheLampsRest) {
+  ASSERT_TRUE(StartDaemon({{"lamps", {{"default", {{"settle_ms", 40}, {"exposure_ms", 30}}}}}}));
+  DropJob("rest");
+  const auto end = std::chrono::steady_clock::now() + milliseconds(20000);
+  while (JournalEvents("frame_saved", "rest").size() < 2 && std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(milliseconds(2));
+  }
+  ASSERT_EQ(SimControl("reset 3"), "ok");
+  bool ok = false;
+  nlohmann::json r = WaitResult("rest", milliseconds(30000), &ok);
+  ASSERT_FALSE(r.is_null()) << DaemonLog();
+  EXPECT_TRUE(ok) << r.dump(2) << DaemonLog();
+  daemon_.Stop();
+  // Every "on" has its "off" after a clean stop.
+  std::set<int64_t> open;
+  for (const auto& l : LedgerLines(out_ / "dose.jsonl")) {
+    if (l.value("record", "") == "on") open.insert(l.value("id", int64_t{0}));
+    if (l.value("record", "") == "off") open.erase(l.value("id", int64_t{0}));
+  }
+  EXPECT_TRUE(open.empty()) << open.size() << " exposure(s) left open";
 }
 
 }  // namespace
