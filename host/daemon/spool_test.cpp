@@ -84,6 +84,9 @@ TEST_F(SpoolTest, JobFileParsesAndBadFieldsAreNamed) {
   EXPECT_FALSE(j->preview);
   EXPECT_TRUE(ParseJob(R"({"name": "x"})", "a.json")->preview);  // both outputs by default
   EXPECT_EQ(ParseJob(R"({"name": "../etc"})", "a.json").error().where, "a.json: name");
+  // "." and ".." are names of folders, not jobs: either would write outside its own folder.
+  EXPECT_EQ(ParseJob(R"({"name": ".."})", "a.json").error().where, "a.json: name");
+  EXPECT_EQ(ParseJob(R"({"name": "."})", "a.json").error().where, "a.json: name");
   EXPECT_EQ(ParseJob(R"({"name": "x", "lamp": ["TOP"]})", "a.json").error().where, "a.json: lamp");
   EXPECT_EQ(ParseJob(R"({"name": "x", "lamps": ["TOP", "TOP"]})", "a.json").error().where, "a.json: lamps");
   EXPECT_EQ(ParseJob(R"({"name": "x", "outputs": ["tiff"]})", "a.json").error().where, "a.json: outputs");
@@ -195,6 +198,16 @@ TEST_F(SpoolTest, FinishNeverOverwritesAnEarlierJobOfTheSameName) {
   EXPECT_EQ(b.error().where, spool("failed/b.result.json").string());
   EXPECT_FALSE(fs::exists(spool("done/b.result.json")));
   EXPECT_EQ(Read(spool("failed/b.result.json")), R"({"run": 0})");
+
+  // The job file gone from running/ when it is filed (removed by hand): the move fails, and
+  // the result just written is taken back, or it would block the name for good with no job
+  // beside it.
+  const ClaimedJob c = DropAndClaim(*s, "c.json", R"({"name": "c"})");
+  fs::remove(c.path);
+  auto filed = s->Finish(c, true, {{"run", 1}});
+  ASSERT_FALSE(filed.ok());
+  EXPECT_FALSE(fs::exists(spool("done/c.result.json")));
+  EXPECT_FALSE(s->FileUsed("c.json"));
 }
 
 TEST_F(SpoolTest, FileUsedSeesDoneFailedAndInterruptedButNotRefusedOrWaiting) {
