@@ -43,14 +43,7 @@ namespace {
 
 using v4l2::FourccName;
 
-// ioctl retried on EINTR (a signal during a blocking call is not a device failure).
-int Xioctl(int fd, unsigned long request, void* arg) {
-  int r;
-  do {
-    r = ::ioctl(fd, request, arg);
-  } while (r == -1 && errno == EINTR);
-  return r;
-}
+using v4l2::Xioctl;
 
 Error DeviceError(const std::string& path, const std::string& what) {
   return MakeError(ErrorCode::kDevice, what + ": " + std::strerror(errno), path);

@@ -10,7 +10,6 @@
 #include <optional>
 
 namespace impasto::capture::v4l2 {
-namespace {
 
 int Xioctl(int fd, unsigned long request, void* arg) {
   int r;
@@ -19,6 +18,8 @@ int Xioctl(int fd, unsigned long request, void* arg) {
   } while (r == -1 && errno == EINTR);
   return r;
 }
+
+namespace {
 
 // A control as the device describes it; absent when the device has no such control (EINVAL)
 // or marks it disabled.

@@ -36,4 +36,7 @@ struct FixedControls {
 Result<FixedControls> FixControls(int fd, const std::string& device,
                                   const CaptureSettings& settings);
 
+// ioctl(2) retried on EINTR (a signal during a blocking call is not a device failure).
+int Xioctl(int fd, unsigned long request, void* arg);
+
 }  // namespace impasto::capture::v4l2

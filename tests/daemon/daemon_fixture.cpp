@@ -8,6 +8,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -21,6 +23,8 @@
 #include "calib/linearity.h"
 #include "calib/white.h"
 #include "imaging/stack_io.h"
+#include "imaging/image_io.h"
+#include "render/exports.h"
 
 namespace impasto::daemon_test {
 namespace fs = std::filesystem;
@@ -184,6 +188,28 @@ bool BoothTest::StartSim() {
     std::this_thread::sleep_for(milliseconds(10));
   }
   return false;
+}
+
+double MeanNormalErrorDeg(const archive::Archive& a, const fs::path& truth_exr) {
+  auto truth = imaging::ReadImageF(truth_exr);
+  EXPECT_TRUE(truth.ok()) << truth_exr;
+  if (!truth.ok()) return 180.0;
+  const imaging::ImageF n = render::NormalsImage(a);
+  double sum = 0.0;
+  int count = 0;
+  for (int y = 0; y < n.height(); ++y) {
+    for (int x = 0; x < n.width(); ++x) {
+      if (a.confidence.at(x, y, 0) <= 0.0f) continue;
+      double dot = 0.0, tn = 0.0;
+      for (int c = 0; c < 3; ++c) {
+        dot += n.at(x, y, c) * truth->at(x, y, c);
+        tn += truth->at(x, y, c) * truth->at(x, y, c);
+      }
+      sum += std::acos(std::clamp(dot / std::sqrt(tn), -1.0, 1.0)) * 180.0 / M_PI;
+      ++count;
+    }
+  }
+  return count ? sum / count : 180.0;
 }
 
 bool BoothTest::StartDaemon(const nlohmann::json& overrides) {

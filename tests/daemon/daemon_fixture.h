@@ -17,6 +17,7 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include "archive/archive.h"
 #include "child_process.h"
 
 namespace impasto::daemon_test {
@@ -35,6 +36,10 @@ class PanelClient {
  private:
   void* ctx_ = nullptr;  // modbus_t*, kept out of this header
 };
+
+// Mean angle (degrees) between an archive's normals and the simulator's truth normals
+// (truth_exr) over the archive's valid pixels; 180 when the truth cannot be read.
+double MeanNormalErrorDeg(const archive::Archive& a, const std::filesystem::path& truth_exr);
 
 class BoothTest : public ::testing::Test {
  protected:

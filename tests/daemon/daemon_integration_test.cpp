@@ -31,29 +31,6 @@ bool Capturing(const Regs& r, int lamp_at_least) {
          r[io::kRegCurrentLamp] >= lamp_at_least;
 }
 
-// Mean angle between the archive's normals and the simulator's truth over valid pixels.
-double MeanNormalErrorDeg(const archive::Archive& a, const fs::path& truth_exr) {
-  auto truth = imaging::ReadImageF(truth_exr);
-  EXPECT_TRUE(truth.ok());
-  if (!truth.ok()) return 180.0;
-  const imaging::ImageF n = render::NormalsImage(a);
-  double sum = 0.0;
-  int count = 0;
-  for (int y = 0; y < n.height(); ++y) {
-    for (int x = 0; x < n.width(); ++x) {
-      if (a.confidence.at(x, y, 0) <= 0.0f) continue;
-      double dot = 0.0, tn = 0.0;
-      for (int c = 0; c < 3; ++c) {
-        dot += n.at(x, y, c) * truth->at(x, y, c);
-        tn += truth->at(x, y, c) * truth->at(x, y, c);
-      }
-      sum += std::acos(std::clamp(dot / std::sqrt(tn), -1.0, 1.0)) * 180.0 / M_PI;
-      ++count;
-    }
-  }
-  return count ? sum / count : 180.0;
-}
-
 TEST_F(BoothTest, JobRunsFromSpoolToArchiveWithPanelDoseAndLampsOff) {
   ASSERT_TRUE(StartDaemon());
   DropJob("painting1");
