@@ -111,8 +111,12 @@ class Soak:
         os.makedirs(self.disk_root)
         if os.geteuid() == 0:
             # A small filesystem of the soak's own for the outputs, so "disk full" fills only it.
-            rc = subprocess.call(["mount", "-t", "tmpfs", "-o", "size=160m", "soak-output", self.disk_root],
-                                 stderr=subprocess.DEVNULL)
+            # Sized for the run: the outputs stay (about 0.7 MB a job at 160x120), and a disk
+            # the jobs themselves fill would fail every later job for want of room, which is
+            # the daemon being right, not a fault the soak injected.
+            size_mb = 160 + 2 * self.args.jobs
+            rc = subprocess.call(["mount", "-t", "tmpfs", "-o", f"size={size_mb}m", "soak-output",
+                                  self.disk_root], stderr=subprocess.DEVNULL)
             self.small_disk = rc == 0
         os.makedirs(self.output)
         os.makedirs(self.gpio)
