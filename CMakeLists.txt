@@ -27,6 +27,12 @@ option(IMPASTO_TSAN "Build with ThreadSanitizer (not with IMPASTO_SANITIZE)" OFF
 if(IMPASTO_SANITIZE AND IMPASTO_TSAN)
   message(FATAL_ERROR "IMPASTO_SANITIZE and IMPASTO_TSAN cannot be combined: use two build folders")
 endif()
+if(IMPASTO_TSAN)
+  # target_clones dispatch through ifunc resolvers, which the loader runs before the
+  # ThreadSanitizer runtime is initialised: an instrumented resolver crashes every program at
+  # load.  Under TSan the wide loops are built once, for the compiler's -march.
+  add_compile_definitions(IMPASTO_NO_TARGET_CLONES)
+endif()
 option(IMPASTO_WERROR "Treat warnings in project code as errors" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)

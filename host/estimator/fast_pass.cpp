@@ -157,7 +157,9 @@ inline void RejectionTests(const float* __restrict g, const float* __restrict b0
 
 }  // namespace
 
+#ifndef IMPASTO_NO_TARGET_CLONES  // (one build for -march: CMakeLists.txt, ThreadSanitizer)
 __attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
 void RunFastBlock(const FlatFieldSetup& s, const FastPathTile& t, int x0, int count, int y, FastBlock& o) {
   const int nl = t.lights;
   const size_t pix0 = static_cast<size_t>(y) * static_cast<size_t>(s.width) + static_cast<size_t>(x0);

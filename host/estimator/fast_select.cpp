@@ -113,7 +113,9 @@ __attribute__((always_inline)) inline void FitMasked(const float* __restrict pin
 
 }  // namespace
 
+#ifndef IMPASTO_NO_TARGET_CLONES  // (one build for -march: CMakeLists.txt, ThreadSanitizer)
 __attribute__((target_clones("avx512f", "avx2", "default")))
+#endif
 void RunSelectionBlock(const FastPathTile& t, FastSelectionTable& tab, int count, FastBlock& o) {
   const int nl = tab.lights;
   int idx[kFastBlock];
