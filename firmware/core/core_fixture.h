@@ -108,6 +108,19 @@ class CoreTest : public ::testing::Test {
     impasto_msg_run_sequence run{static_cast<uint8_t>(masks.size()), 0};
     return Command(IMPASTO_MSG_RUN_SEQUENCE, p, impasto_encode_run_sequence(&run, p, sizeof p));
   }
+  // Advances `total_us` with a heartbeat every 200 ms so the host stays alive.
+  void Live(uint64_t total_us, uint32_t step_us = 1000) {
+    uint64_t since_hb = 0;
+    for (uint64_t t = 0; t < total_us; t += step_us) {
+      Board().now_ticks += step_us;
+      fw_core_poll(&core_, Board().now_ticks);
+      since_hb += step_us;
+      if (since_hb >= 200000) {
+        Heartbeat();
+        since_hb = 0;
+      }
+    }
+  }
   fw_core core_;
   uint16_t seq_ = 1;
 };

@@ -15,19 +15,6 @@ class EdgesTest : public CoreTest {
     StartSession(&core_, &seq_);
     TakeFrames();
   }
-  // Advances with a heartbeat every 200 ms, so the host stays alive.
-  void Live(uint64_t total_us, uint32_t step_us = 1000) {
-    uint64_t since_hb = 0;
-    for (uint64_t t = 0; t < total_us; t += step_us) {
-      Board().now_ticks += step_us;
-      fw_core_poll(&core_, Board().now_ticks);
-      since_hb += step_us;
-      if (since_hb >= 200000) {
-        Heartbeat();
-        since_hb = 0;
-      }
-    }
-  }
   int Count(const std::vector<impasto_frame>& frames, uint8_t id) {
     int n = 0;
     for (const auto& f : frames) n += f.msg_id == id;
